@@ -1,0 +1,1 @@
+//! Tape-based reverse-mode automatic differentiation (filled by the autodiff work).

@@ -1,0 +1,2 @@
+//! Cameras, rays, sphere tracing over any distance field, shading, images and GIFs.
+#![warn(missing_docs)]

@@ -1,0 +1,79 @@
+use crate::Vec3;
+
+/// An axis-aligned box `[min, max]`. An empty box has `min > max` on some axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    /// Lowest corner.
+    pub min: Vec3,
+    /// Highest corner.
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// The box from two corners (taken as given: `min` must not exceed `max`).
+    pub fn new(min: Vec3, max: Vec3) -> Self {
+        Self { min, max }
+    }
+
+    /// A box that contains everything; the bound of fields with no finite extent (a plane).
+    pub fn infinite() -> Self {
+        Self::new(Vec3::repeat(f32::NEG_INFINITY), Vec3::repeat(f32::INFINITY))
+    }
+
+    /// The box that contains nothing; the identity of [`Aabb::union`].
+    pub fn empty() -> Self {
+        Self::new(Vec3::repeat(f32::INFINITY), Vec3::repeat(f32::NEG_INFINITY))
+    }
+
+    /// Smallest box holding both.
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        Aabb::new(self.min.inf(&other.min), self.max.sup(&other.max))
+    }
+
+    /// Largest box inside both (may be empty).
+    pub fn intersection(&self, other: &Aabb) -> Aabb {
+        Aabb::new(self.min.sup(&other.min), self.max.inf(&other.max))
+    }
+
+    /// The box grown by `margin` on every side.
+    pub fn padded(&self, margin: f32) -> Aabb {
+        Aabb::new(self.min.add_scalar(-margin), self.max.add_scalar(margin))
+    }
+
+    /// True when no point lies inside.
+    pub fn is_empty(&self) -> bool {
+        (0..3).any(|i| self.min[i] > self.max[i])
+    }
+
+    /// True when every side is finite.
+    pub fn is_finite(&self) -> bool {
+        self.min.iter().chain(self.max.iter()).all(|v| v.is_finite())
+    }
+
+    /// Centre point.
+    pub fn center(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+
+    /// Euclidean distance from `p` to the box (0 inside): a lower bound on the distance to
+    /// anything the box holds, which is what BVH pruning needs.
+    pub fn distance(&self, p: Vec3) -> f32 {
+        let d = (self.min - p).sup(&(p - self.max)).sup(&Vec3::zeros());
+        d.norm()
+    }
+
+    /// The parameter interval `[t_enter, t_exit]` where the ray `o + t d` is inside the box
+    /// (slab method), or `None` when it misses. `inv_d` is `1 / d` per component.
+    pub fn ray_interval(&self, o: Vec3, inv_d: Vec3) -> Option<(f32, f32)> {
+        let mut t0 = f32::NEG_INFINITY;
+        let mut t1 = f32::INFINITY;
+        for i in 0..3 {
+            let a = (self.min[i] - o[i]) * inv_d[i];
+            let b = (self.max[i] - o[i]) * inv_d[i];
+            // NaN (0 * inf when the ray lies in a slab plane) is ignored by min/max.
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+        (t0 <= t1).then_some((t0, t1))
+    }
+}

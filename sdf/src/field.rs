@@ -1,0 +1,108 @@
+use crate::{Aabb, Points, Vec3};
+
+/// A signed distance field: negative inside, positive outside, zero on the surface.
+///
+/// Exact fields return the Euclidean distance to the surface. Fields that are only bounds
+/// (an ellipsoid, a smooth union, a trained network) return a value whose magnitude is at most
+/// `lipschitz()` times the true distance's rate of change, so a sphere tracer that divides by
+/// [`Sdf::lipschitz`] never steps through the surface.
+pub trait Sdf: Send + Sync {
+    /// Signed distance at `p`.
+    fn distance(&self, p: Vec3) -> f32;
+
+    /// Gradient of the distance at `p` (unit length for exact fields away from the medial axis).
+    /// The default is a central difference; primitives override it with the analytic form.
+    fn gradient(&self, p: Vec3) -> Vec3 {
+        let h = 1e-3_f32;
+        let dx = Vec3::new(h, 0.0, 0.0);
+        let dy = Vec3::new(0.0, h, 0.0);
+        let dz = Vec3::new(0.0, 0.0, h);
+        Vec3::new(
+            self.distance(p + dx) - self.distance(p - dx),
+            self.distance(p + dy) - self.distance(p - dy),
+            self.distance(p + dz) - self.distance(p - dz),
+        ) / (2.0 * h)
+    }
+
+    /// Unit surface normal at `p`: the normalised gradient (zero where the gradient vanishes).
+    fn normal(&self, p: Vec3) -> Vec3 {
+        let g = self.gradient(p);
+        let n = g.norm();
+        if n > 0.0 && n.is_finite() { g / n } else { Vec3::zeros() }
+    }
+
+    /// A box that holds every point where the distance is <= 0 (the surface and the inside).
+    /// Rays that miss it cannot hit; [`Aabb::infinite`] when there is no finite bound.
+    fn bounds(&self) -> Aabb;
+
+    /// An upper bound on |grad distance|: 1 for exact distances, larger for fields that only
+    /// bound the distance. Sphere tracers step by `distance / lipschitz`.
+    fn lipschitz(&self) -> f32 {
+        1.0
+    }
+
+    /// Distances at many points at once into `out` (same length as `points`). Implementations
+    /// vectorise across points; the default calls [`Sdf::distance`] per point.
+    fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
+        assert_eq!(points.len(), out.len(), "distance_batch: output length differs from the batch");
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.distance(points.get(i));
+        }
+    }
+
+    /// Unit normals at many points at once into `out` (same length as `points`).
+    fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
+        assert_eq!(points.len(), out.len(), "normal_batch: output length differs from the batch");
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.normal(points.get(i));
+        }
+    }
+}
+
+impl<S: Sdf + ?Sized> Sdf for &S {
+    fn distance(&self, p: Vec3) -> f32 {
+        (**self).distance(p)
+    }
+    fn gradient(&self, p: Vec3) -> Vec3 {
+        (**self).gradient(p)
+    }
+    fn normal(&self, p: Vec3) -> Vec3 {
+        (**self).normal(p)
+    }
+    fn bounds(&self) -> Aabb {
+        (**self).bounds()
+    }
+    fn lipschitz(&self) -> f32 {
+        (**self).lipschitz()
+    }
+    fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
+        (**self).distance_batch(points, out)
+    }
+    fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
+        (**self).normal_batch(points, out)
+    }
+}
+
+impl<S: Sdf + ?Sized> Sdf for Box<S> {
+    fn distance(&self, p: Vec3) -> f32 {
+        (**self).distance(p)
+    }
+    fn gradient(&self, p: Vec3) -> Vec3 {
+        (**self).gradient(p)
+    }
+    fn normal(&self, p: Vec3) -> Vec3 {
+        (**self).normal(p)
+    }
+    fn bounds(&self) -> Aabb {
+        (**self).bounds()
+    }
+    fn lipschitz(&self) -> f32 {
+        (**self).lipschitz()
+    }
+    fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
+        (**self).distance_batch(points, out)
+    }
+    fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
+        (**self).normal_batch(points, out)
+    }
+}

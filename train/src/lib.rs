@@ -1,0 +1,1 @@
+//! Neural SDF training (networks, losses, optimisers, datasets, checkpoints).

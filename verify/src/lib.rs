@@ -1,0 +1,1 @@
+//! Reference comparisons and gradient checks for the toolkit.
