@@ -25,6 +25,16 @@ impl Aabb {
         Self::new(Vec3::repeat(f32::INFINITY), Vec3::repeat(f32::NEG_INFINITY))
     }
 
+    /// The box `center ± half` (half extents may be zero or infinite, not negative).
+    pub fn around(center: Vec3, half: Vec3) -> Self {
+        Self::new(center - half, center + half)
+    }
+
+    /// Smallest box holding every point of `points` (empty for none).
+    pub fn from_points(points: impl IntoIterator<Item = Vec3>) -> Self {
+        points.into_iter().fold(Self::empty(), |b, p| Aabb::new(b.min.inf(&p), b.max.sup(&p)))
+    }
+
     /// Smallest box holding both.
     pub fn union(&self, other: &Aabb) -> Aabb {
         Aabb::new(self.min.inf(&other.min), self.max.sup(&other.max))
@@ -60,6 +70,41 @@ impl Aabb {
     pub fn distance(&self, p: Vec3) -> f32 {
         let d = (self.min - p).sup(&(p - self.max)).sup(&Vec3::zeros());
         d.norm()
+    }
+
+    /// Exact signed distance from `p` to the solid box: Euclidean outside, minus the depth below
+    /// the nearest face inside. Any solid the box holds has a signed distance at least this large
+    /// everywhere (outside it is farther; inside it is no deeper), so it is the lower bound BVH
+    /// pruning needs for negative distances too. Infinite sides are fine: a box infinite on every
+    /// axis gives `-inf`.
+    #[inline]
+    pub fn signed_distance(&self, p: Vec3) -> f32 {
+        let qx = (self.min.x - p.x).max(p.x - self.max.x);
+        let qy = (self.min.y - p.y).max(p.y - self.max.y);
+        let qz = (self.min.z - p.z).max(p.z - self.max.z);
+        let (ox, oy, oz) = (qx.max(0.0), qy.max(0.0), qz.max(0.0));
+        (ox * ox + oy * oy + oz * oz).sqrt() + qx.max(qy).max(qz).min(0.0)
+    }
+
+    /// The 8 corners (meaningful for finite boxes).
+    pub fn corners(&self) -> [Vec3; 8] {
+        let (a, b) = (self.min, self.max);
+        std::array::from_fn(|i| {
+            Vec3::new(
+                if i & 1 == 0 { a.x } else { b.x },
+                if i & 2 == 0 { a.y } else { b.y },
+                if i & 4 == 0 { a.z } else { b.z },
+            )
+        })
+    }
+
+    /// Surface area (0 for an empty box), the cost measure of the SAH BVH build.
+    pub fn surface_area(&self) -> f32 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        let e = self.max - self.min;
+        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
     }
 
     /// The parameter interval `[t_enter, t_exit]` where the ray `o + t d` is inside the box

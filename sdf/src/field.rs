@@ -35,6 +35,15 @@ pub trait Sdf: Send + Sync {
     /// Rays that miss it cannot hit; [`Aabb::infinite`] when there is no finite bound.
     fn bounds(&self) -> Aabb;
 
+    /// A box that holds every point where the distance is <= `level` (>= 0): what an operation
+    /// that lowers its operands' values (smooth union) needs in order to bound its own surface.
+    /// The default pads [`Sdf::bounds`] by `level`, which is right for exact distances and for
+    /// any field that is at least the Euclidean distance to its bounds box outside it; fields that
+    /// underestimate more (the ellipsoid bound) override it.
+    fn sublevel_bounds(&self, level: f32) -> Aabb {
+        self.bounds().padded(level.max(0.0))
+    }
+
     /// An upper bound on |grad distance|: 1 for exact distances, larger for fields that only
     /// bound the distance. Sphere tracers step by `distance / lipschitz`.
     fn lipschitz(&self) -> f32 {
@@ -72,6 +81,9 @@ impl<S: Sdf + ?Sized> Sdf for &S {
     fn bounds(&self) -> Aabb {
         (**self).bounds()
     }
+    fn sublevel_bounds(&self, level: f32) -> Aabb {
+        (**self).sublevel_bounds(level)
+    }
     fn lipschitz(&self) -> f32 {
         (**self).lipschitz()
     }
@@ -95,6 +107,9 @@ impl<S: Sdf + ?Sized> Sdf for Box<S> {
     }
     fn bounds(&self) -> Aabb {
         (**self).bounds()
+    }
+    fn sublevel_bounds(&self, level: f32) -> Aabb {
+        (**self).sublevel_bounds(level)
     }
     fn lipschitz(&self) -> f32 {
         (**self).lipschitz()

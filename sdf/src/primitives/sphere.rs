@@ -1,6 +1,8 @@
-use crate::{Aabb, Points, Sdf, Vec3};
+use crate::error::{finite, positive};
+use crate::kernel::{Kernel, kernel_batch, len3, unit_or};
+use crate::{Aabb, Mat3, Points, Result, Sdf, Vec3};
 
-/// A sphere: `|p - c| - r`.
+/// A sphere: `|p - c| - r`. Exact.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sphere {
     /// Centre.
@@ -10,40 +12,44 @@ pub struct Sphere {
 }
 
 impl Sphere {
-    /// A sphere of `radius` around `center`.
+    /// A sphere of `radius` around `center`; panics on a radius that is not > 0 (see [`Sphere::try_new`]).
     pub fn new(center: Vec3, radius: f32) -> Self {
-        Self { center, radius }
+        Self::try_new(center, radius).unwrap_or_else(|e| panic!("Sphere::new: {e}"))
+    }
+
+    /// A sphere, or an error naming the bad parameter.
+    pub fn try_new(center: Vec3, radius: f32) -> Result<Self> {
+        Ok(Self { center: finite("center", center)?, radius: positive("radius", radius)? })
+    }
+
+    /// Exact box of the sphere after the rotation `m` about the origin.
+    pub(crate) fn rotated_bounds(&self, m: &Mat3) -> Aabb {
+        Aabb::around(m * self.center, Vec3::repeat(self.radius))
     }
 }
 
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
-fn sphere_batch(c: [f32; 3], r: f32, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) {
-    let n = out.len();
-    let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
-    for i in 0..n {
-        let (dx, dy, dz) = (x[i] - c[0], y[i] - c[1], z[i] - c[2]);
-        out[i] = (dx * dx + dy * dy + dz * dz).sqrt() - r;
+impl Kernel for Sphere {
+    #[inline(always)]
+    fn eval(&self, x: f32, y: f32, z: f32) -> f32 {
+        len3(x - self.center.x, y - self.center.y, z - self.center.z) - self.radius
     }
 }
 
 impl Sdf for Sphere {
     fn distance(&self, p: Vec3) -> f32 {
-        (p - self.center).norm() - self.radius
+        self.eval(p.x, p.y, p.z)
     }
 
     /// `(p - c) / |p - c|`; at the centre, where every direction is a gradient, +x.
     fn gradient(&self, p: Vec3) -> Vec3 {
-        let d = p - self.center;
-        let n = d.norm();
-        if n > 0.0 { d / n } else { Vec3::x() }
+        unit_or(p - self.center, Vec3::x())
     }
 
     fn bounds(&self) -> Aabb {
-        Aabb::new(self.center.add_scalar(-self.radius), self.center.add_scalar(self.radius))
+        Aabb::around(self.center, Vec3::repeat(self.radius))
     }
 
     fn distance_batch(&self, p: Points<'_>, out: &mut [f32]) {
-        assert_eq!(p.len(), out.len(), "distance_batch: output length differs from the batch");
-        sphere_batch(self.center.into(), self.radius, p.x, p.y, p.z, out);
+        kernel_batch(self, p, out);
     }
 }

@@ -1,0 +1,13 @@
+//! Scenes of many coloured, transformed primitives behind a BVH, and the builders that make the
+//! benchmark and config scenes.
+
+mod builders;
+mod bvh;
+mod primitive;
+mod scene;
+mod shape;
+
+pub(crate) use bvh::Bvh;
+pub use primitive::Primitive;
+pub use scene::{BruteForce, Rgb, Scene};
+pub use shape::Shape;

@@ -1,0 +1,211 @@
+use super::{Bvh, Shape};
+use crate::kernel::{CHUNK, Kernel, eval_batch};
+use crate::{Aabb, Error, Points, Result, Sdf, Vec3};
+
+/// RGB colour, each channel in `[0, 1]`.
+pub type Rgb = [f32; 3];
+
+/// Many coloured shapes, their union as one field, queried through a BVH so a distance query
+/// visits only the shapes whose pruning boxes could hold the nearest surface.
+///
+/// Unbounded shapes (planes) sit outside the tree and are evaluated on every query.
+/// [`Scene::distance_brute`] and [`BruteForce`] give the same field by visiting every shape,
+/// for checks and benchmarks; the BVH result equals it exactly (same f32 values, same minimum).
+#[derive(Clone, Debug)]
+pub struct Scene {
+    shapes: Vec<Shape>,
+    colors: Vec<Rgb>,
+    unbounded: Vec<u32>,
+    bvh: Bvh,
+    bounds: Aabb,
+    lipschitz: f32,
+}
+
+impl Scene {
+    /// A scene from shapes and their colours; errors on an empty list or a colour channel
+    /// outside `[0, 1]`.
+    pub fn new(items: Vec<(Shape, Rgb)>) -> Result<Self> {
+        if items.is_empty() {
+            return Err(Error::EmptyScene);
+        }
+        for (_, c) in &items {
+            if let Some(&v) = c.iter().find(|v| !(0.0..=1.0).contains(*v)) {
+                return Err(Error::InvalidParameter { name: "color", requirement: "in [0, 1]", value: v });
+            }
+        }
+        let (shapes, colors): (Vec<Shape>, Vec<Rgb>) = items.into_iter().unzip();
+        let (bounded, unbounded): (Vec<u32>, Vec<u32>) =
+            (0..shapes.len() as u32).partition(|&i| shapes[i as usize].prune_bounds().is_finite());
+        let bvh = Bvh::build(&shapes, &bounded);
+        let bounds = shapes.iter().fold(Aabb::empty(), |b, s| b.union(&s.bounds()));
+        let lipschitz = shapes.iter().map(|s| s.lipschitz()).fold(0.0, f32::max);
+        Ok(Self { shapes, colors, unbounded, bvh, bounds, lipschitz })
+    }
+
+    /// Number of shapes.
+    pub fn len(&self) -> usize {
+        self.shapes.len()
+    }
+
+    /// Always false: a scene holds at least one shape.
+    pub fn is_empty(&self) -> bool {
+        self.shapes.is_empty()
+    }
+
+    /// The shapes, in the order given.
+    pub fn shapes(&self) -> &[Shape] {
+        &self.shapes
+    }
+
+    /// Colour of shape `index` (panics if out of range).
+    pub fn color(&self, index: usize) -> Rgb {
+        self.colors[index]
+    }
+
+    /// BVH statistics `(nodes, depth)`, for reports.
+    pub fn bvh_stats(&self) -> (usize, usize) {
+        (self.bvh.node_count(), self.bvh.depth())
+    }
+
+    /// Distance to the nearest shape and that shape's index, through the BVH.
+    ///
+    /// The distance is exactly [`Scene::distance_brute`]; on a tie the index may differ from
+    /// brute force's but names a shape with that same distance. A point with a NaN coordinate
+    /// gives `(NaN, 0)`.
+    #[inline(always)]
+    pub fn nearest(&self, p: Vec3) -> (f32, usize) {
+        if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
+            return (f32::NAN, 0);
+        }
+        let (mut best, mut index) = (f32::INFINITY, 0u32);
+        for &i in &self.unbounded {
+            let d = self.shapes[i as usize].eval(p.x, p.y, p.z);
+            if d < best {
+                best = d;
+                index = i;
+            }
+        }
+        let (d, i) = self.bvh.nearest(p, best, index);
+        (d, i as usize)
+    }
+
+    /// Distance to the nearest shape and its index, visiting every shape (the first on a tie).
+    pub fn nearest_brute(&self, p: Vec3) -> (f32, usize) {
+        if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
+            return (f32::NAN, 0);
+        }
+        let (mut best, mut index) = (f32::INFINITY, 0usize);
+        for (i, s) in self.shapes.iter().enumerate() {
+            let d = s.eval(p.x, p.y, p.z);
+            if d < best {
+                best = d;
+                index = i;
+            }
+        }
+        (best, index)
+    }
+
+    /// The union's distance by visiting every shape.
+    pub fn distance_brute(&self, p: Vec3) -> f32 {
+        self.nearest_brute(p).0
+    }
+
+    /// This scene as a field that evaluates every shape (no BVH), for benchmarks and checks.
+    pub fn brute_force(&self) -> BruteForce<'_> {
+        BruteForce { scene: self }
+    }
+}
+
+/// One BVH query per point, compiled for each SIMD level so the primitives' arithmetic uses it.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn scene_batch(scene: &Scene, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) {
+    let n = out.len();
+    let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
+    for i in 0..n {
+        out[i] = scene.nearest(Vec3::new(x[i], y[i], z[i])).0;
+    }
+}
+
+impl Sdf for Scene {
+    fn distance(&self, p: Vec3) -> f32 {
+        self.nearest(p).0
+    }
+
+    /// The nearest shape's gradient (the gradient of a minimum is that of its active term).
+    fn gradient(&self, p: Vec3) -> Vec3 {
+        let (_, i) = self.nearest(p);
+        self.shapes[i].gradient(p)
+    }
+
+    fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+
+    fn sublevel_bounds(&self, level: f32) -> Aabb {
+        self.shapes.iter().fold(Aabb::empty(), |b, s| b.union(&s.sublevel_bounds(level)))
+    }
+
+    fn lipschitz(&self) -> f32 {
+        self.lipschitz
+    }
+
+    fn distance_batch(&self, p: Points<'_>, out: &mut [f32]) {
+        assert_eq!(p.len(), out.len(), "distance_batch: output length differs from the batch");
+        scene_batch(self, p.x, p.y, p.z, out);
+    }
+}
+
+/// A [`Scene`] evaluated by visiting every shape: the baseline the BVH is measured against.
+/// Its batch path runs each shape's vectorised kernel over a chunk of points, then takes the
+/// minimum, so it is a fair (SIMD) baseline.
+#[derive(Clone, Copy, Debug)]
+pub struct BruteForce<'a> {
+    scene: &'a Scene,
+}
+
+impl Sdf for BruteForce<'_> {
+    fn distance(&self, p: Vec3) -> f32 {
+        self.scene.distance_brute(p)
+    }
+
+    fn gradient(&self, p: Vec3) -> Vec3 {
+        let (_, i) = self.scene.nearest_brute(p);
+        self.scene.shapes[i].gradient(p)
+    }
+
+    fn bounds(&self) -> Aabb {
+        self.scene.bounds
+    }
+
+    fn sublevel_bounds(&self, level: f32) -> Aabb {
+        self.scene.sublevel_bounds(level)
+    }
+
+    fn lipschitz(&self) -> f32 {
+        self.scene.lipschitz
+    }
+
+    fn distance_batch(&self, p: Points<'_>, out: &mut [f32]) {
+        assert_eq!(p.len(), out.len(), "distance_batch: output length differs from the batch");
+        let mut tmp = [0.0f32; CHUNK];
+        for (c, o) in out.chunks_mut(CHUNK).enumerate() {
+            let (start, m) = (c * CHUNK, o.len());
+            let (x, y, z) = (&p.x[start..start + m], &p.y[start..start + m], &p.z[start..start + m]);
+            o.fill(f32::INFINITY);
+            for s in &self.scene.shapes {
+                eval_batch(s, x, y, z, &mut tmp[..m]);
+                for j in 0..m {
+                    // `<`, as in the scalar path, so the same value wins.
+                    if tmp[j] < o[j] {
+                        o[j] = tmp[j];
+                    }
+                }
+            }
+            for j in 0..m {
+                if x[j].is_nan() || y[j].is_nan() || z[j].is_nan() {
+                    o[j] = f32::NAN;
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,78 @@
+//! The shared suite over every field: primitives, operations, shapes and scenes.
+
+mod common;
+
+use common::*;
+use proptest::prelude::*;
+
+#[test]
+fn analytic_gradients_match_finite_differences() {
+    for (i, c) in all_cases().iter().enumerate() {
+        check_gradient(c, 300, 100 + i as u64);
+    }
+}
+
+#[test]
+fn batch_equals_scalar() {
+    for (i, c) in all_cases().iter().enumerate() {
+        check_batch(c, 700, 200 + i as u64);
+    }
+}
+
+#[test]
+fn bounds_hold_every_point_inside() {
+    for (i, c) in all_cases().iter().enumerate() {
+        check_bounds(c, 3000, 300 + i as u64);
+    }
+}
+
+#[test]
+fn lipschitz_bound_is_respected() {
+    for (i, c) in all_cases().iter().enumerate() {
+        check_lipschitz(c, 2000, 400 + i as u64);
+    }
+}
+
+#[test]
+fn awkward_inputs_give_nan_or_large_values_not_panics() {
+    for c in all_cases() {
+        check_awkward(&c);
+    }
+}
+
+/// The analytic gradient of an exact field has unit length wherever it is defined.
+#[test]
+fn analytic_gradient_of_exact_fields_is_unit() {
+    for (i, c) in all_cases().iter().filter(|c| c.exact).enumerate() {
+        let f = c.field.as_ref();
+        let b = sample_box(f);
+        let mut r = rng(500 + i as u64);
+        for _ in 0..500 {
+            let p = point_in(&mut r, &b);
+            let g = f.gradient(p);
+            // A unit vector computed in f32: a few ulps off 1.
+            assert!((g.norm() - 1.0).abs() < 1e-5, "{}: |grad| = {} at {p:?}", c.name, g.norm());
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Eikonal property of the distance values themselves: |finite-difference gradient| = 1 for
+    /// exact fields at random points away from medial axes (stencil variation < `MAX_VARIATION`). Tolerance:
+    /// the variation (which bounds the truncation error) plus the rounding bound.
+    #[test]
+    fn exact_fields_have_unit_gradient(
+        which in 0usize..64, u in 0.0f32..1.0, v in 0.0f32..1.0, w in 0.0f32..1.0,
+    ) {
+        let cases: Vec<Case> = all_cases().into_iter().filter(|c| c.exact).collect();
+        let c = &cases[which % cases.len()];
+        let b = sample_box(c.field.as_ref());
+        let p = b.min + (b.max - b.min).component_mul(&nsr_sdf::Vec3::new(u, v, w));
+        if let Some(err) = eikonal_at(c.field.as_ref(), p) {
+            let tol = stencil_variation(c.field.as_ref(), p) + 3.0f32.sqrt() * FD_ROUNDING;
+            prop_assert!(err.abs() <= tol, "{}: | |grad| - 1 | = {} at {:?}", c.name, err, p);
+        }
+    }
+}
