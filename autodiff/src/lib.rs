@@ -1,1 +1,50 @@
-//! Tape-based reverse-mode automatic differentiation (filled by the autodiff work).
+//! Tape-based reverse-mode automatic differentiation on 2-D `ndarray` values, with gradients
+//! of gradients.
+//!
+//! Training a neural SDF needs the eikonal loss: a loss on the network's gradient with respect
+//! to its input, differentiated again with respect to the weights. Every backward rule here is
+//! written in the tape's own ops, so [`grad`] with `create_graph = true` records the backward
+//! pass and its result can be differentiated once more.
+//!
+//! Central types: [`Tape`] (records ops), [`Var`] (a value on a tape; every op is a method),
+//! [`grad`] (reverse mode), [`ParamSet`] (named parameters) and [`optim::Adam`].
+//! `f32` is for work, `f64` for gradient checks; matrix multiplies of `f32` run on an AVX-512
+//! kernel when the CPU has one (see [`gemm`]).
+//!
+//! ```
+//! use nsr_autodiff::{Tape, grad};
+//! use ndarray::array;
+//!
+//! // f(x) = sum(x^3): df/dx = 3 x^2, and d/dx sum(df/dx) = 6 x.
+//! let tape = Tape::<f64>::new();
+//! let x = tape.var(array![[1.0, 2.0]]);
+//! let f = x.square().mul(&x).sum();
+//! let [g] = grad(&[&f], &[&x], true).unwrap().try_into().unwrap();
+//! assert_eq!(g.value(), &array![[3.0, 12.0]]);
+//! let [h] = grad(&[&g.sum()], &[&x], false).unwrap().try_into().unwrap();
+//! assert_eq!(h.value(), &array![[6.0, 12.0]]);
+//! ```
+#![warn(missing_docs)]
+
+mod backward;
+mod error;
+pub mod ftz;
+pub mod gemm;
+pub mod ops;
+pub mod optim;
+pub mod par;
+mod param;
+mod real;
+mod tape;
+mod var;
+
+pub use backward::{grad, grad_with_seeds};
+pub use error::{Error, Result};
+pub use ops::{concat, where_};
+pub use param::{Param, ParamSet};
+pub use real::Real;
+pub use tape::{RecordingGuard, Tape};
+pub use var::Var;
+
+/// The ndarray this crate is built on, re-exported so users match its version.
+pub use ndarray;

@@ -1,0 +1,5 @@
+//! Optimisers over a [`crate::ParamSet`].
+
+mod adam;
+
+pub use adam::Adam;
