@@ -76,3 +76,37 @@ proptest! {
         }
     }
 }
+
+/// The brute-force wrapper passes the same suite as the BVH scene it wraps, and its batch path
+/// (shape-by-shape SIMD kernels) equals its scalar path.
+#[test]
+fn brute_force_wrapper_conforms() {
+    for (name, scene) in brute_cases() {
+        let c = Case { name, field: Box::new(ScenePtr(std::sync::Arc::new(scene))), exact: false };
+        check_batch(&c, 700, 1);
+        check_bounds(&c, 2000, 2);
+        check_gradient(&c, 200, 3);
+        check_awkward(&c);
+    }
+}
+
+/// Owns a scene and answers through its brute-force view.
+struct ScenePtr(std::sync::Arc<nsr_sdf::scene::Scene>);
+
+impl nsr_sdf::Sdf for ScenePtr {
+    fn distance(&self, p: nsr_sdf::Vec3) -> f32 {
+        self.0.brute_force().distance(p)
+    }
+    fn gradient(&self, p: nsr_sdf::Vec3) -> nsr_sdf::Vec3 {
+        self.0.brute_force().gradient(p)
+    }
+    fn bounds(&self) -> nsr_sdf::Aabb {
+        self.0.brute_force().bounds()
+    }
+    fn sublevel_bounds(&self, level: f32) -> nsr_sdf::Aabb {
+        self.0.brute_force().sublevel_bounds(level)
+    }
+    fn distance_batch(&self, p: nsr_sdf::Points<'_>, out: &mut [f32]) {
+        self.0.brute_force().distance_batch(p, out)
+    }
+}

@@ -131,7 +131,20 @@ impl Bvh {
     /// signed distance (a lower bound on every distance inside it, negative values included)
     /// can beat `best`; the nearer child first, the farther one on the stack.
     #[inline(always)]
-    pub(crate) fn nearest(&self, p: Vec3, mut best: f32, mut index: u32) -> (f32, u32) {
+    pub(crate) fn nearest(&self, p: Vec3, best: f32, index: u32) -> (f32, u32) {
+        self.traverse::<false>(p, best, index, &mut 0)
+    }
+
+    /// [`Bvh::nearest`] that also adds the number of shapes evaluated to `evals` (when `COUNT`;
+    /// otherwise the counting compiles away).
+    #[inline(always)]
+    pub(crate) fn traverse<const COUNT: bool>(
+        &self,
+        p: Vec3,
+        mut best: f32,
+        mut index: u32,
+        evals: &mut usize,
+    ) -> (f32, u32) {
         if self.nodes.is_empty() {
             return (best, index);
         }
@@ -146,6 +159,9 @@ impl Bvh {
             let n = &self.nodes[node];
             if n.count > 0 {
                 let first = n.index as usize;
+                if COUNT {
+                    *evals += n.count as usize;
+                }
                 for i in first..first + n.count as usize {
                     let d = self.shapes[i].eval(p.x, p.y, p.z);
                     if d < best {

@@ -89,6 +89,19 @@ impl Scene {
         (d, i as usize)
     }
 
+    /// How many shapes a BVH query at `p` evaluates (unbounded ones included): the cost that
+    /// should grow slowly with the scene size.
+    pub fn query_cost(&self, p: Vec3) -> usize {
+        if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
+            return 0;
+        }
+        let mut evals = self.unbounded.len();
+        let best =
+            self.unbounded.iter().map(|&i| self.shapes[i as usize].eval(p.x, p.y, p.z)).fold(f32::INFINITY, f32::min);
+        self.bvh.traverse::<true>(p, best, 0, &mut evals);
+        evals
+    }
+
     /// Distance to the nearest shape and its index, visiting every shape (the first on a tie).
     pub fn nearest_brute(&self, p: Vec3) -> (f32, usize) {
         if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
@@ -207,5 +220,36 @@ impl Sdf for BruteForce<'_> {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bvh_invariants_hold() {
+        for (n, seed) in [(1, 1), (2, 2), (9, 3), (100, 4), (2000, 5)] {
+            let s = Scene::random_mixed(n, seed, 1.5).unwrap();
+            s.bvh.check();
+            assert_eq!(s.bvh.leaves().count(), n);
+            let mut seen: Vec<u32> = s.bvh.leaves().map(|(_, i)| i).collect();
+            seen.sort_unstable();
+            assert!(seen.iter().enumerate().all(|(k, &i)| k as u32 == i), "each shape in exactly one leaf");
+            for (shape, i) in s.bvh.leaves() {
+                assert_eq!(*shape, s.shapes[i as usize]);
+            }
+        }
+    }
+
+    #[test]
+    fn coincident_shapes_still_build_a_shallow_tree() {
+        // 1000 identical spheres: no SAH split separates them, so the build halves by count.
+        let one = (Shape::new(crate::primitives::Sphere::new(Vec3::zeros(), 1.0)), [1.0, 1.0, 1.0]);
+        let s = Scene::new(vec![one; 1000]).unwrap();
+        s.bvh.check();
+        let (_, depth) = s.bvh_stats();
+        assert!(depth <= 12, "depth {depth}");
+        assert_eq!(s.nearest(Vec3::new(3.0, 0.0, 0.0)).0, 2.0);
     }
 }

@@ -278,3 +278,8 @@ pub fn eikonal_at(f: &dyn Sdf, p: Vec3) -> Option<f32> {
     }
     Some(fd_gradient(f, p).norm() - 1.0)
 }
+
+/// The brute-force view of a scene as its own case, so the conformance suite covers it too.
+pub fn brute_cases() -> Vec<(&'static str, Scene)> {
+    vec![("brute_mixed", Scene::random_mixed(80, 5, 1.0).unwrap())]
+}
