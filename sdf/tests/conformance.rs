@@ -110,3 +110,14 @@ impl nsr_sdf::Sdf for ScenePtr {
         self.0.brute_force().distance_batch(p, out)
     }
 }
+
+/// Tight bounds for every exact primitive, placed shape and scene (the operations' boxes are
+/// only as tight as the corner rule gives, so they are held to containment alone).
+#[test]
+fn bounds_are_tight() {
+    let mut cases = primitives();
+    cases.extend(scene_fields());
+    for (i, c) in cases.iter().filter(|c| c.exact || c.name.starts_with("scene")).enumerate() {
+        check_tight(c, 6000, 600 + i as u64);
+    }
+}

@@ -283,3 +283,24 @@ pub fn eikonal_at(f: &dyn Sdf, p: Vec3) -> Option<f32> {
 pub fn brute_cases() -> Vec<(&'static str, Scene)> {
     vec![("brute_mixed", Scene::random_mixed(80, 5, 1.0).unwrap())]
 }
+
+/// Bounds are tight: points projected onto the surface (`p - d grad d`, the nearest surface point
+/// of an exact field) reach every side of the box to within 3% of its size. Returns nothing for
+/// unbounded fields.
+pub fn check_tight(c: &Case, n: usize, seed: u64) {
+    let f = c.field.as_ref();
+    let b = f.bounds();
+    if !b.is_finite() {
+        return;
+    }
+    let mut r = rng(seed);
+    let region = sample_box(f);
+    let reached = Aabb::from_points((0..n).map(|_| {
+        let p = point_in(&mut r, &region);
+        p - f.gradient(p) * f.distance(p)
+    }));
+    let tol = 0.03 * (b.max - b.min).max();
+    for i in 0..3 {
+        assert!(reached.min[i] - b.min[i] <= tol && b.max[i] - reached.max[i] <= tol, "{}: bounds {b:?}, surface reaches {reached:?}", c.name);
+    }
+}
