@@ -1,0 +1,135 @@
+//! Turning traced frames into colours: an albedo per hit point times a light model; black where rays miss.
+//!
+//! Colours are linear RGB in `[0, 1]`. The Lambert model with `ambient = 0` is exactly what a diffuse BSDF
+//! under a directional light of irradiance pi gives in a physically based renderer (`albedo / pi * E * cos`),
+//! which is how the verification suite reproduces it in Mitsuba.
+
+use crate::TraceImage;
+use nsr_sdf::Vec3;
+use rayon::prelude::*;
+
+/// A light model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shading {
+    /// The albedo itself (the course's rainbow renders).
+    Unlit,
+    /// The unit normal mapped to a colour, `0.5 (n + 1)`.
+    Normals,
+    /// Diffuse: `albedo (ambient + (1 - ambient) max(0, n . l))` for unit `to_light`.
+    Lambert {
+        /// Unit direction from the surface towards the light.
+        to_light: Vec3,
+        /// Share of the albedo seen without light.
+        ambient: f32,
+    },
+    /// Lambert plus a white Phong highlight `specular max(0, r . v)^shininess`.
+    Phong {
+        /// Unit direction from the surface towards the light.
+        to_light: Vec3,
+        /// Share of the albedo seen without light.
+        ambient: f32,
+        /// Strength of the highlight.
+        specular: f32,
+        /// Phong exponent (larger is a smaller highlight).
+        shininess: f32,
+    },
+}
+
+impl Shading {
+    /// A light from above-front-left, a common key light for previews.
+    pub fn default_lambert() -> Self {
+        Shading::Lambert { to_light: Vec3::new(-0.4, 0.5, 0.77).normalize(), ambient: 0.15 }
+    }
+
+    /// The colour of a surface point with unit normal `n`, albedo `albedo`, seen along unit `view` (towards the eye).
+    pub fn color(&self, albedo: Vec3, n: Vec3, view: Vec3) -> Vec3 {
+        match *self {
+            Shading::Unlit => albedo,
+            Shading::Normals => (n + Vec3::repeat(1.0)) * 0.5,
+            Shading::Lambert { to_light, ambient } => albedo * (ambient + (1.0 - ambient) * n.dot(&to_light).max(0.0)),
+            Shading::Phong { to_light, ambient, specular, shininess } => {
+                let diffuse = albedo * (ambient + (1.0 - ambient) * n.dot(&to_light).max(0.0));
+                let reflected = n * (2.0 * n.dot(&to_light)) - to_light;
+                let highlight =
+                    if n.dot(&to_light) > 0.0 { reflected.dot(&view).max(0.0).powf(shininess) } else { 0.0 };
+                diffuse + Vec3::repeat(specular * highlight)
+            }
+        }
+    }
+}
+
+/// The course's "rainbow" colour: `clamp(|p - center|, 0.02, 0.98)` per channel.
+pub fn rainbow(center: Vec3) -> impl Fn(Vec3) -> Vec3 + Sync {
+    move |p: Vec3| (p - center).abs().map(|v| v.clamp(0.02, 0.98))
+}
+
+/// Shades every pixel of `frame`: `albedo(hit point)` lit by `shading`, `background` where the ray missed.
+/// Non-finite colours (a broken albedo function) are replaced by the background, never written out.
+pub fn shade(
+    frame: &TraceImage,
+    shading: &Shading,
+    albedo: &(dyn Fn(Vec3) -> Vec3 + Sync),
+    background: Vec3,
+) -> Vec<Vec3> {
+    let mut out = vec![background; frame.t.len()];
+    shade_into(frame, shading, albedo, background, &mut out);
+    out
+}
+
+/// [`shade`] into a reused buffer of `width * height` colours.
+pub fn shade_into(
+    frame: &TraceImage,
+    shading: &Shading,
+    albedo: &(dyn Fn(Vec3) -> Vec3 + Sync),
+    background: Vec3,
+    out: &mut [Vec3],
+) {
+    let cam = &frame.camera;
+    let w = cam.width;
+    assert_eq!(out.len(), frame.t.len(), "shade_into: output size differs from the frame");
+    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        for (i, c) in row.iter_mut().enumerate() {
+            let px = j * w + i;
+            let t = frame.t[px];
+            *c = if t.is_finite() {
+                let ray = cam.ray(i, j);
+                let color = shading.color(albedo(ray.at(t)), frame.normal[px], -ray.dir);
+                if color.iter().all(|v| v.is_finite()) { color } else { background }
+            } else {
+                background
+            };
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn rainbow_is_clamped_abs_offset() {
+        let f = rainbow(Vec3::new(1.0, 0.0, 0.0));
+        assert_relative_eq!(f(Vec3::new(0.5, -0.3, 2.0)), Vec3::new(0.5, 0.3, 0.98));
+        assert_relative_eq!(f(Vec3::new(1.0, 0.0, 0.0)), Vec3::repeat(0.02));
+    }
+
+    #[test]
+    fn lambert_is_cosine_law() {
+        let l = Vec3::new(0.0, 0.6, 0.8);
+        let s = Shading::Lambert { to_light: l, ambient: 0.0 };
+        assert_relative_eq!(s.color(Vec3::repeat(0.5), Vec3::z(), Vec3::z()), Vec3::repeat(0.4), epsilon = 1e-6);
+        assert_eq!(s.color(Vec3::repeat(0.5), -Vec3::z(), Vec3::z()), Vec3::zeros());
+    }
+
+    #[test]
+    fn phong_highlight_peaks_at_mirror_direction() {
+        let l = Vec3::new(0.0, 0.6, 0.8);
+        let s = Shading::Phong { to_light: l, ambient: 0.0, specular: 1.0, shininess: 20.0 };
+        let mirror = Vec3::new(0.0, -0.6, 0.8);
+        let peak = s.color(Vec3::zeros(), Vec3::z(), mirror);
+        let off = s.color(Vec3::zeros(), Vec3::z(), Vec3::z());
+        assert_relative_eq!(peak, Vec3::repeat(1.0), epsilon = 1e-5);
+        assert!(off.x < 0.1);
+    }
+}

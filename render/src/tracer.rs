@@ -1,0 +1,439 @@
+//! Sphere tracing over any [`Sdf`], in packets of rays that march together.
+//!
+//! Each thread takes a band of image rows. Rays are grouped 16 to a packet (16 neighbouring pixels of a row,
+//! one AVX-512 register per quantity); a ray that misses the field's bounds never marches, a packet whose rays
+//! have all finished leaves the active list, and every iteration evaluates the field once for all active
+//! packets of the band in one [`Sdf::distance_batch`] call, so analytic and neural fields alike see large batches.
+//!
+//! Per ray the state machine is: **march** by `distance / lipschitz` while on the side of the surface the ray
+//! started on; a distance within `eps` on that side is a **hit**; a distance on the other side means the step
+//! crossed the surface (possible only for fields that are not exact distances, or by rounding), and the ray
+//! **bisects** the last bracket until it is within `eps`, returning the end on the starting side. So no hit
+//! point is ever returned on the far side of the surface, and hits are frozen once found. Finally each hit
+//! takes one Newton step along its ray (kept only if it stays on the starting side), which turns the
+//! `eps / cos(incidence)` error of a stopped march into a second-order one.
+
+use crate::{Camera, Error, Result};
+use nsr_sdf::{Aabb, Points, Sdf, Vec3};
+use rayon::prelude::*;
+use std::cell::RefCell;
+
+/// Rays per packet: one 512-bit register of f32.
+const LANES: usize = 16;
+
+const MARCH: u32 = 0;
+const BISECT: u32 = 1;
+const HIT: u32 = 2;
+const MISS: u32 = 3;
+
+/// How far and how finely rays are traced. The defaults are the SPEC W1 values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceSettings {
+    /// Distance along the ray where marching starts.
+    pub near: f32,
+    /// Distance beyond which a ray counts as a miss.
+    pub far: f32,
+    /// Field evaluations per ray at most; a ray still marching after them is a miss.
+    pub max_iters: u32,
+    /// A ray hits where the field's distance is below this (on the side the ray came from).
+    pub eps: f32,
+    /// Most rays evaluated in one batch call; bands are made smaller than this when that balances threads better.
+    pub batch_rays: usize,
+}
+
+impl Default for TraceSettings {
+    fn default() -> Self {
+        Self { near: 0.0, far: 5.0, max_iters: 64, eps: 1e-5, batch_rays: 8192 }
+    }
+}
+
+impl TraceSettings {
+    /// Checks every setting's range, naming the config key of the first one out of range.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key, expected: &str| Err(Error::Setting { key, expected: expected.to_string() });
+        if !(self.near.is_finite() && self.near >= 0.0) {
+            return bad("renderer.near", &format!("a finite number >= 0, got {}", self.near));
+        }
+        if !(self.far > self.near) || self.far.is_nan() {
+            return bad("renderer.far", &format!("a number > renderer.near ({}), got {}", self.near, self.far));
+        }
+        if self.max_iters == 0 || self.max_iters > u16::MAX as u32 {
+            return bad("renderer.max_iters", &format!("an integer in 1..=65535, got {}", self.max_iters));
+        }
+        if !(self.eps.is_finite() && self.eps > 0.0) {
+            return bad("renderer.eps", &format!("a finite number > 0, got {}", self.eps));
+        }
+        if self.batch_rays == 0 {
+            return bad("renderer.chunk_size", "an integer > 0, got 0");
+        }
+        Ok(())
+    }
+}
+
+/// What sphere tracing found at every pixel of one camera's image (row-major, row 0 at the top).
+#[derive(Clone, Debug)]
+pub struct TraceImage {
+    /// The camera that made the rays.
+    pub camera: Camera,
+    /// Distance along the unit ray to the hit, `f32::INFINITY` where the ray missed.
+    pub t: Vec<f32>,
+    /// Unit surface normal at the hit (the field's normalised gradient), zero where missed.
+    pub normal: Vec<Vec3>,
+    /// Field evaluations the ray took (0 for rays that missed the bounds and never marched).
+    pub iterations: Vec<u16>,
+}
+
+impl TraceImage {
+    /// An empty image for `camera`, to be filled by [`trace_into`].
+    pub fn new(camera: Camera) -> Self {
+        let n = camera.pixels();
+        Self { camera, t: vec![f32::INFINITY; n], normal: vec![Vec3::zeros(); n], iterations: vec![0; n] }
+    }
+
+    /// Whether the ray through pixel `(i, j)` hit the surface.
+    pub fn is_hit(&self, i: usize, j: usize) -> bool {
+        self.t[j * self.camera.width + i].is_finite()
+    }
+
+    /// The hit point of pixel `(i, j)`, `None` where the ray missed.
+    pub fn point(&self, i: usize, j: usize) -> Option<Vec3> {
+        let t = self.t[j * self.camera.width + i];
+        t.is_finite().then(|| self.camera.ray(i, j).at(t))
+    }
+
+    /// The hit mask, row-major.
+    pub fn mask(&self) -> Vec<bool> {
+        self.t.iter().map(|t| t.is_finite()).collect()
+    }
+
+    /// Number of pixels whose ray hit.
+    pub fn hit_count(&self) -> usize {
+        self.t.iter().filter(|t| t.is_finite()).count()
+    }
+}
+
+/// Traces every pixel of `camera` against `sdf`. See [`trace_into`] to reuse the buffers between frames.
+///
+/// Panics if `settings` are out of range; call [`TraceSettings::validate`] first on user input.
+pub fn trace<S: Sdf + ?Sized>(sdf: &S, camera: &Camera, settings: &TraceSettings) -> TraceImage {
+    let mut image = TraceImage::new(*camera);
+    trace_into(sdf, camera, settings, &mut image);
+    image
+}
+
+/// Traces every pixel of `camera` into `image`, reusing its buffers (no allocation when the size is unchanged).
+pub fn trace_into<S: Sdf + ?Sized>(sdf: &S, camera: &Camera, settings: &TraceSettings, image: &mut TraceImage) {
+    if let Err(e) = settings.validate() {
+        panic!("trace: {e}");
+    }
+    let (w, h) = (camera.width, camera.height);
+    image.camera = *camera;
+    image.t.resize(w * h, f32::INFINITY);
+    image.normal.resize(w * h, Vec3::zeros());
+    image.iterations.resize(w * h, 0);
+
+    // Bands of rows: at most `batch_rays` rays, and enough bands (4 per thread) for work stealing to
+    // even out rows that miss everything against rows full of surface.
+    let by_batch = (settings.batch_rays / w).max(1);
+    let by_balance = h.div_ceil(4 * rayon::current_num_threads()).max(1);
+    let rows = by_batch.min(by_balance);
+    let bounds = sdf.bounds().padded(10.0 * settings.eps);
+    let job = Job { camera: *camera, settings: *settings, bounds, inv_lipschitz: 1.0 / sdf.lipschitz().max(1e-12) };
+
+    image
+        .t
+        .par_chunks_mut(rows * w)
+        .zip(image.normal.par_chunks_mut(rows * w))
+        .zip(image.iterations.par_chunks_mut(rows * w))
+        .enumerate()
+        .for_each(|(band, ((t, normal), iterations))| {
+            let mut scratch = SCRATCH.with(|s| s.take());
+            job.trace_band(sdf, band * rows, Band { t, normal, iterations }, &mut scratch);
+            SCRATCH.with(|s| s.replace(scratch));
+        });
+}
+
+/// What one band writes: its rows of the output image.
+struct Band<'a> {
+    t: &'a mut [f32],
+    normal: &'a mut [Vec3],
+    iterations: &'a mut [u16],
+}
+
+/// Everything a band needs besides the field, copied per call so bands share nothing mutable.
+#[derive(Clone, Copy)]
+struct Job {
+    camera: Camera,
+    settings: TraceSettings,
+    bounds: Aabb,
+    inv_lipschitz: f32,
+}
+
+/// The state of 16 rays, one array per quantity so each update is a few vector instructions.
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Packet {
+    dx: [f32; LANES],
+    dy: [f32; LANES],
+    dz: [f32; LANES],
+    /// Current distance along the ray.
+    t: [f32; LANES],
+    /// Last distance known to be on the starting side of the surface.
+    lo: [f32; LANES],
+    /// First distance known to be on the other side (valid while bisecting).
+    hi: [f32; LANES],
+    /// Where the ray leaves the bounds or passes `far`.
+    exit: [f32; LANES],
+    /// +1 when the ray started outside, -1 inside: distances times `side` are >= 0 on the starting side.
+    side: [f32; LANES],
+    /// The last distance measured towards the starting side (`distance * side`).
+    last: [f32; LANES],
+    state: [u32; LANES],
+    iters: [u32; LANES],
+}
+
+/// Per-thread buffers, kept between frames so a frame allocates nothing once warm.
+#[derive(Default)]
+struct Scratch {
+    packets: Vec<Packet>,
+    active: Vec<u32>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    dist: Vec<f32>,
+    hit_pixel: Vec<u32>,
+    hit_normal: Vec<Vec3>,
+    /// Per hit: t, the start-side distance there, `side`, and the unit ray direction.
+    hit_t: Vec<f32>,
+    hit_dist: Vec<f32>,
+    hit_side: Vec<f32>,
+    hit_dir: Vec<Vec3>,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+impl Job {
+    fn trace_band<S: Sdf + ?Sized>(&self, sdf: &S, row0: usize, out: Band<'_>, s: &mut Scratch) {
+        let w = self.camera.width;
+        let rows = out.t.len() / w;
+        let per_row = w.div_ceil(LANES);
+        s.packets.resize(rows * per_row, Packet::default());
+        s.active.clear();
+        for r in 0..rows {
+            for c in 0..per_row {
+                let k = r * per_row + c;
+                if init_packet(&mut s.packets[k], &self.camera, &self.bounds, &self.settings, c * LANES, row0 + r) {
+                    s.active.push(k as u32);
+                }
+            }
+        }
+
+        for _ in 0..self.settings.max_iters {
+            if s.active.is_empty() {
+                break;
+            }
+            let n = s.active.len() * LANES;
+            for v in [&mut s.x, &mut s.y, &mut s.z, &mut s.dist] {
+                v.resize(n, 0.0);
+            }
+            gather_positions(&s.packets, &s.active, self.camera.eye.into(), &mut s.x, &mut s.y, &mut s.z);
+            sdf.distance_batch(Points::new(&s.x[..n], &s.y[..n], &s.z[..n]), &mut s.dist[..n]);
+            advance(&mut s.packets, &s.active, &s.dist[..n], self.settings.eps, self.inv_lipschitz);
+            let packets = &s.packets;
+            s.active.retain(|&k| packets[k as usize].state.iter().any(|&st| st < HIT));
+        }
+
+        // Write t and iterations; collect the hits for one batched normal query and the final refinement.
+        for v in [&mut s.x, &mut s.y, &mut s.z, &mut s.hit_t, &mut s.hit_dist, &mut s.hit_side] {
+            v.clear();
+        }
+        s.hit_pixel.clear();
+        s.hit_dir.clear();
+        let eye = self.camera.eye;
+        for r in 0..rows {
+            for c in 0..per_row {
+                let p = &s.packets[r * per_row + c];
+                for l in 0..LANES.min(w - c * LANES) {
+                    let px = r * w + c * LANES + l;
+                    // A ray still bisecting when the budget ran out has a known crossing: its bracket's near end.
+                    let (t, dist) = match p.state[l] {
+                        HIT => (p.t[l], p.last[l]),
+                        BISECT => (p.lo[l], f32::NAN),
+                        _ => (f32::INFINITY, f32::NAN),
+                    };
+                    out.t[px] = t;
+                    out.iterations[px] = p.iters[l] as u16;
+                    out.normal[px] = Vec3::zeros();
+                    if t.is_finite() {
+                        let dir = Vec3::new(p.dx[l], p.dy[l], p.dz[l]);
+                        let q = eye + dir * t;
+                        s.hit_pixel.push(px as u32);
+                        s.x.push(q.x);
+                        s.y.push(q.y);
+                        s.z.push(q.z);
+                        s.hit_t.push(t);
+                        s.hit_dist.push(dist);
+                        s.hit_side.push(p.side[l]);
+                        s.hit_dir.push(dir);
+                    }
+                }
+            }
+        }
+        let hits = s.hit_pixel.len();
+        if hits == 0 {
+            return;
+        }
+        s.hit_normal.resize(hits, Vec3::zeros());
+        sdf.normal_batch(Points::new(&s.x, &s.y, &s.z), &mut s.hit_normal[..hits]);
+        self.refine_hits(sdf, s);
+        for k in 0..hits {
+            let px = s.hit_pixel[k] as usize;
+            out.t[px] = s.hit_t[k];
+            out.normal[px] = s.hit_normal[k];
+        }
+    }
+
+    /// One Newton step along each hit ray: a hit stops up to `eps` short of the surface, which at incidence
+    /// angle theta is `eps / cos(theta)` along the ray; `t + d / cos(theta)` removes that first-order error.
+    /// The step is kept only where the new point is still on the starting side (never inside the surface),
+    /// and only where the ray meets the surface at more than ~0.6 degrees, where the linear model holds.
+    fn refine_hits<S: Sdf + ?Sized>(&self, sdf: &S, s: &mut Scratch) {
+        const MIN_COS: f32 = 0.01;
+        let hits = s.hit_pixel.len();
+        let eye = self.camera.eye;
+        let mut candidate = std::mem::take(&mut s.active); // reuse a buffer: indices of hits with a step
+        candidate.clear();
+        for k in 0..hits {
+            let cos = -s.hit_side[k] * s.hit_normal[k].dot(&s.hit_dir[k]);
+            let d = s.hit_dist[k];
+            // Aim a tenth of `eps` short of the surface, so f32 rounding of the new point (~1e-7 at unit scale)
+            // does not put it inside.
+            let step = (d - 0.1 * self.settings.eps) / cos;
+            if cos > MIN_COS && step > 0.0 && step.is_finite() {
+                let t = s.hit_t[k] + step;
+                let q = eye + s.hit_dir[k] * t;
+                let j = candidate.len();
+                candidate.push(k as u32);
+                (s.x[j], s.y[j], s.z[j]) = (q.x, q.y, q.z);
+                s.hit_dist[j] = t; // the candidate t, stored beside its point
+            }
+        }
+        let n = candidate.len();
+        s.dist.resize(n.max(s.dist.len()), 0.0);
+        sdf.distance_batch(Points::new(&s.x[..n], &s.y[..n], &s.z[..n]), &mut s.dist[..n]);
+        for (j, &k) in candidate.iter().enumerate() {
+            let k = k as usize;
+            if s.dist[j] * s.hit_side[k] >= 0.0 {
+                s.hit_t[k] = s.hit_dist[j];
+            }
+        }
+        s.active = candidate;
+    }
+}
+
+/// Sets up the rays of pixels `col0 .. col0 + 16` of row `row`: unit directions and the interval where each
+/// is inside the bounds and `[near, far]`. Returns whether any ray has something to march through.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn init_packet(p: &mut Packet, cam: &Camera, bounds: &Aabb, set: &TraceSettings, col0: usize, row: usize) -> bool {
+    let (o, lo, hi) = (cam.eye, bounds.min, bounds.max);
+    let base = cam.corner + cam.dv * (row as f32 + 0.5);
+    let mut any = false;
+    for l in 0..LANES {
+        let u = (col0 + l) as f32 + 0.5;
+        let (x, y, z) = (base.x + u * cam.du.x, base.y + u * cam.du.y, base.z + u * cam.du.z);
+        let inv_len = 1.0 / (x * x + y * y + z * z).sqrt();
+        let d = [x * inv_len, y * inv_len, z * inv_len];
+        let mut t0 = set.near;
+        let mut t1 = set.far;
+        for a in 0..3 {
+            let inv = 1.0 / d[a];
+            let ta = (lo[a] - o[a]) * inv;
+            let tb = (hi[a] - o[a]) * inv;
+            // NaN (0 * inf: the eye on a slab plane, looking along it) is dropped by min/max.
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+        let live = t0 <= t1 && col0 + l < cam.width;
+        any |= live;
+        p.dx[l] = d[0];
+        p.dy[l] = d[1];
+        p.dz[l] = d[2];
+        p.t[l] = t0;
+        p.lo[l] = t0;
+        p.hi[l] = t1;
+        p.exit[l] = t1;
+        p.side[l] = 1.0;
+        p.last[l] = f32::INFINITY;
+        p.state[l] = if live { MARCH } else { MISS };
+        p.iters[l] = 0;
+    }
+    any
+}
+
+/// Writes the current sample point of every ray of the active packets, packet by packet, into `x, y, z`.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn gather_positions(packets: &[Packet], active: &[u32], eye: [f32; 3], x: &mut [f32], y: &mut [f32], z: &mut [f32]) {
+    for (k, &pi) in active.iter().enumerate() {
+        let p = &packets[pi as usize];
+        let (x, y, z) = (&mut x[k * LANES..][..LANES], &mut y[k * LANES..][..LANES], &mut z[k * LANES..][..LANES]);
+        for l in 0..LANES {
+            x[l] = eye[0] + p.t[l] * p.dx[l];
+            y[l] = eye[1] + p.t[l] * p.dy[l];
+            z[l] = eye[2] + p.t[l] * p.dz[l];
+        }
+    }
+}
+
+/// One step of the per-ray state machine (module docs) for every ray of the active packets, given the field's
+/// distance at each ray's current point. Written as selects so it compiles to vector blends, not branches.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn advance(packets: &mut [Packet], active: &[u32], dist: &[f32], eps: f32, inv_lipschitz: f32) {
+    for (k, &pi) in active.iter().enumerate() {
+        let p = &mut packets[pi as usize];
+        let dist = &dist[k * LANES..][..LANES];
+        for l in 0..LANES {
+            let raw = dist[l];
+            let state = p.state[l];
+            let alive = state < HIT;
+            let side = if p.iters[l] == 0 { if raw < 0.0 { -1.0 } else { 1.0 } } else { p.side[l] };
+            let s = raw * side;
+            let t = p.t[l];
+            let on_start_side = s >= 0.0; // false for NaN
+            let hit_now = on_start_side && s < eps;
+            let lo = if on_start_side { t } else { p.lo[l] };
+            let hi = if on_start_side { p.hi[l] } else { t };
+            let bisecting = state == BISECT || !on_start_side;
+            let t_march = t + s * inv_lipschitz;
+            let bracket_closed = bisecting && hi - lo <= eps;
+            let next_state = if raw.is_nan() {
+                MISS
+            } else if hit_now || bracket_closed {
+                HIT
+            } else if bisecting {
+                BISECT
+            } else if t_march > p.exit[l] {
+                MISS
+            } else {
+                MARCH
+            };
+            let next_t = if hit_now {
+                t
+            } else if bracket_closed {
+                lo
+            } else if bisecting {
+                0.5 * (lo + hi)
+            } else {
+                t_march
+            };
+            p.state[l] = if alive { next_state } else { state };
+            p.t[l] = if alive { next_t } else { t };
+            p.lo[l] = if alive { lo } else { p.lo[l] };
+            p.hi[l] = if alive { hi } else { p.hi[l] };
+            p.side[l] = side;
+            p.last[l] = if alive { s } else { p.last[l] };
+            p.iters[l] += alive as u32;
+        }
+    }
+}

@@ -1,0 +1,275 @@
+//! The `render` job: an analytic SDF from the config, traced from turntable cameras into PNG frames and a GIF.
+
+use anyhow::{Context, Result, bail};
+use nsr_render::camera::{UpAxis, surround};
+use nsr_render::output::{to_rgb8, write_gif, write_png};
+use nsr_render::shade::shade_into;
+use nsr_render::{Shading, TraceImage, TraceSettings, rainbow, trace_into};
+use nsr_sdf::primitives::{Sphere, Torus};
+use nsr_sdf::{Sdf, Vec3};
+use serde::Deserialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// A `type: render` config (the course's `sphere` / `torus` layout plus the toolkit's optional sections).
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct RenderConfig {
+    #[serde(default)]
+    #[allow(dead_code)]
+    seed: u64,
+    #[serde(rename = "type")]
+    #[allow(dead_code)]
+    kind: String,
+    data: Data,
+    renderer: Renderer,
+    #[serde(default)]
+    cameras: Cameras,
+    implicit_function: ImplicitFunction,
+    #[serde(default)]
+    output: Output,
+    /// Accepted so the course's configs load; not used by sphere tracing.
+    #[serde(default)]
+    #[allow(dead_code)]
+    sampler: Option<serde_yaml_ng::Value>,
+    /// Accepted so the course's configs load; not used by sphere tracing.
+    #[serde(default)]
+    #[allow(dead_code)]
+    training: Option<serde_yaml_ng::Value>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct Data {
+    /// `[width, height]` in pixels.
+    image_size: [usize; 2],
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RendererKind {
+    SphereTracing,
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+enum ShadingName {
+    #[default]
+    Unlit,
+    Normals,
+    Lambert,
+    Phong,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct Renderer {
+    #[serde(rename = "type")]
+    #[allow(dead_code)]
+    kind: RendererKind,
+    chunk_size: usize,
+    near: f32,
+    far: f32,
+    max_iters: u32,
+    #[serde(default = "default_eps")]
+    eps: f32,
+    #[serde(default)]
+    shading: ShadingName,
+}
+
+fn default_eps() -> f32 {
+    TraceSettings::default().eps
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+enum Up {
+    Y,
+    Z,
+}
+
+/// The turntable (SPEC section 2); defaults are the course's analytic renders.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, default)]
+struct Cameras {
+    num_views: usize,
+    radius: f32,
+    focal: f32,
+    up: Up,
+}
+
+impl Default for Cameras {
+    fn default() -> Self {
+        Self { num_views: 20, radius: 3.0, focal: 1.0, up: Up::Z }
+    }
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, default)]
+struct Output {
+    /// File stem: `<out>/<name>.gif` and `<out>/<name>/frame_NNN.png`.
+    name: String,
+    fps: u32,
+    png_frames: bool,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self { name: "part_1".into(), fps: 10, png_frames: true }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum ImplicitKind {
+    SdfSurface,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct ImplicitFunction {
+    #[serde(rename = "type")]
+    #[allow(dead_code)]
+    kind: ImplicitKind,
+    sdf: SdfConfig,
+    #[serde(default)]
+    feature: Feature,
+}
+
+/// A value with the course's `opt` flag (whether it was optimised; rendering ignores it).
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct Param<T> {
+    val: T,
+    #[serde(default)]
+    #[allow(dead_code)]
+    opt: bool,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields, default)]
+struct Feature {
+    /// Colour hit points by `clamp(|p - centre|, 0.02, 0.98)`.
+    rainbow: bool,
+    /// Constant albedo when `rainbow` is false.
+    val: [f32; 3],
+    #[allow(dead_code)]
+    opt: bool,
+}
+
+impl Default for Feature {
+    fn default() -> Self {
+        Self { rainbow: false, val: [1.0; 3], opt: false }
+    }
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum SdfConfig {
+    Sphere { center: Param<[f32; 3]>, radius: Param<f32> },
+    Torus { center: Param<[f32; 3]>, radii: Param<[f32; 2]> },
+}
+
+/// The scene to trace, its albedo, and the centre the rainbow colours are measured from.
+struct Scene {
+    sdf: Box<dyn Sdf>,
+    center: Vec3,
+}
+
+fn finite_point(key: &str, v: [f32; 3]) -> Result<Vec3> {
+    if v.iter().all(|x| x.is_finite()) { Ok(Vec3::from(v)) } else { bail!("key `{key}`: expected finite numbers") }
+}
+
+fn positive(key: &str, v: f32) -> Result<f32> {
+    if v.is_finite() && v > 0.0 { Ok(v) } else { bail!("key `{key}`: expected a finite number > 0, got {v}") }
+}
+
+fn build_scene(cfg: &SdfConfig) -> Result<Scene> {
+    const K: &str = "implicit_function.sdf";
+    Ok(match cfg {
+        SdfConfig::Sphere { center, radius } => {
+            let c = finite_point(&format!("{K}.center.val"), center.val)?;
+            let r = positive(&format!("{K}.radius.val"), radius.val)?;
+            Scene { sdf: Box::new(Sphere::new(c, r)), center: c }
+        }
+        SdfConfig::Torus { center, radii } => {
+            let c = finite_point(&format!("{K}.center.val"), center.val)?;
+            let major = positive(&format!("{K}.radii.val[0]"), radii.val[0])?;
+            let minor = positive(&format!("{K}.radii.val[1]"), radii.val[1])?;
+            Scene { sdf: Box::new(Torus::new(c, major, minor)), center: c }
+        }
+    })
+}
+
+fn settings(r: &Renderer) -> Result<TraceSettings> {
+    let s = TraceSettings { near: r.near, far: r.far, max_iters: r.max_iters, eps: r.eps, batch_rays: r.chunk_size };
+    s.validate()?;
+    Ok(s)
+}
+
+fn shading(name: ShadingName) -> Shading {
+    match name {
+        ShadingName::Unlit => Shading::Unlit,
+        ShadingName::Normals => Shading::Normals,
+        ShadingName::Lambert => Shading::default_lambert(),
+        ShadingName::Phong => match Shading::default_lambert() {
+            Shading::Lambert { to_light, ambient } => {
+                Shading::Phong { to_light, ambient, specular: 0.4, shininess: 32.0 }
+            }
+            other => other,
+        },
+    }
+}
+
+/// Renders the turntable of `cfg` into `out`.
+pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
+    let [w, h] = cfg.data.image_size;
+    if w == 0 || h == 0 {
+        bail!("key `data.image_size`: expected two integers > 0, got [{w}, {h}]");
+    }
+    let settings = settings(&cfg.renderer)?;
+    let scene = build_scene(&cfg.implicit_function.sdf)?;
+    let up = match cfg.cameras.up {
+        Up::Y => UpAxis::Y,
+        Up::Z => UpAxis::Z,
+    };
+    positive("cameras.radius", cfg.cameras.radius)?;
+    positive("cameras.focal", cfg.cameras.focal)?;
+    let cameras =
+        surround(cfg.cameras.num_views, cfg.cameras.radius, cfg.cameras.focal, up, w, h).context("key `cameras`")?;
+    let feature = &cfg.implicit_function.feature;
+    let constant = Vec3::from(feature.val);
+    let rainbow_fn = rainbow(scene.center);
+    let albedo: &(dyn Fn(Vec3) -> Vec3 + Sync) = if feature.rainbow { &rainbow_fn } else { &move |_| constant };
+    let light = shading(cfg.renderer.shading);
+
+    let start = Instant::now();
+    let mut frame = TraceImage::new(cameras[0]);
+    let mut colors = vec![Vec3::zeros(); w * h];
+    let mut images = Vec::with_capacity(cameras.len());
+    let mut hits = 0usize;
+    for cam in &cameras {
+        trace_into(&scene.sdf, cam, &settings, &mut frame);
+        shade_into(&frame, &light, albedo, Vec3::zeros(), &mut colors);
+        hits += frame.hit_count();
+        images.push(to_rgb8(&colors, w, h));
+    }
+    let elapsed = start.elapsed();
+
+    let name = &cfg.output.name;
+    if cfg.output.png_frames {
+        for (k, img) in images.iter().enumerate() {
+            write_png(&out.join(name).join(format!("frame_{k:03}.png")), img)?;
+        }
+    }
+    let gif = out.join(format!("{name}.gif"));
+    write_gif(&gif, &images, cfg.output.fps)?;
+    println!(
+        "rendered {} frames of {w}x{h} in {:.1} ms ({:.1}% of pixels hit) -> {}",
+        images.len(),
+        elapsed.as_secs_f64() * 1e3,
+        100.0 * hits as f64 / (images.len() * w * h) as f64,
+        gif.display()
+    );
+    Ok(())
+}

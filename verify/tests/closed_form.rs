@@ -1,0 +1,176 @@
+//! Sphere tracing against closed-form ray intersections, every pixel of 256x256 SPEC turntable frames.
+//!
+//! References are computed in f64 from the ray alone: the sphere by the quadratic, the torus by bracketing and
+//! bisecting the quartic `(|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2)` along the ray. Tolerances:
+//! - hit distance 1e-4 (issue 2): the tracer stops within eps = 1e-5 of the surface, and t differs from the true
+//!   crossing by about eps / cos(incidence), plus f32 rounding of t ~ 3.6 (4e-7);
+//! - hit masks may differ only for rays whose closest approach to the surface is within 1e-3 (the silhouette band):
+//!   there the tracer's 64 iterations run out or the grazing step is below eps.
+
+use nsr_render::camera::{UpAxis, surround};
+use nsr_render::{Camera, TraceImage, TraceSettings, trace};
+use nsr_sdf::primitives::{Sphere, Torus};
+use nsr_sdf::{Sdf, Vec3};
+
+type V = nalgebra::Vector3<f64>;
+
+/// The ray of pixel (i, j) in f64, built from the camera's f32 affine map (the same rays the tracer marches).
+fn ray64(cam: &Camera, i: usize, j: usize) -> (V, V) {
+    let d = cam.direction(i, j).cast::<f64>();
+    (cam.eye.cast::<f64>(), d.normalize())
+}
+
+fn sphere_hit(o: V, d: V, r: f64) -> Option<f64> {
+    let b = o.dot(&d);
+    let disc = b * b - (o.norm_squared() - r * r);
+    (disc >= 0.0).then(|| -b - disc.sqrt()).filter(|t| *t >= 0.0)
+}
+
+fn torus_quartic(p: V, big_r: f64, r: f64) -> f64 {
+    let k = p.norm_squared() + big_r * big_r - r * r;
+    k * k - 4.0 * big_r * big_r * (p.x * p.x + p.y * p.y)
+}
+
+fn torus_sdf(p: V, big_r: f64, r: f64) -> f64 {
+    let q = (p.x * p.x + p.y * p.y).sqrt() - big_r;
+    (q * q + p.z * p.z).sqrt() - r
+}
+
+/// First crossing of the torus along the ray in [0, far]: sign change on a 1e-3 grid, then bisection to f64
+/// resolution. Two crossings closer than the grid step belong to rays within ~1e-3 of the silhouette.
+fn torus_hit(o: V, d: V, big_r: f64, r: f64, far: f64) -> Option<f64> {
+    let h = 1e-3;
+    let f = |t: f64| torus_quartic(o + d * t, big_r, r);
+    let mut t0 = 0.0;
+    let mut f0 = f(t0);
+    while t0 < far {
+        let t1 = t0 + h;
+        let f1 = f(t1);
+        if f0 > 0.0 && f1 <= 0.0 {
+            let (mut a, mut b) = (t0, t1);
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if f(m) > 0.0 { a = m } else { b = m }
+            }
+            return Some(a);
+        }
+        (t0, f0) = (t1, f1);
+    }
+    None
+}
+
+/// Closest approach of the ray to the surface, min_t |sdf|, by a 1e-3 grid and golden-section refinement.
+fn closest_approach(o: V, d: V, far: f64, sdf: impl Fn(V) -> f64) -> f64 {
+    let h = 1e-3;
+    let n = (far / h) as usize;
+    let g = |t: f64| sdf(o + d * t).abs();
+    let (k, _) = (0..=n).map(|k| (k, g(k as f64 * h))).fold((0, f64::MAX), |a, b| if b.1 < a.1 { b } else { a });
+    let (mut a, mut b) = ((k as f64 - 1.0) * h, (k as f64 + 1.0) * h);
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (c, e) = (b - phi * (b - a), a + phi * (b - a));
+        if g(c) < g(e) { b = e } else { a = c }
+    }
+    g(0.5 * (a + b))
+}
+
+struct Report {
+    hits_compared: usize,
+    max_dt: f64,
+    mask_diffs_near_silhouette: usize,
+    mask_diffs_elsewhere: usize,
+}
+
+fn compare(
+    frame: &TraceImage,
+    reference: impl Fn(V, V) -> Option<f64>,
+    approach: impl Fn(V, V) -> f64,
+    near_band: f64,
+) -> Report {
+    let cam = frame.camera;
+    let mut rep = Report { hits_compared: 0, max_dt: 0.0, mask_diffs_near_silhouette: 0, mask_diffs_elsewhere: 0 };
+    for j in 0..cam.height {
+        for i in 0..cam.width {
+            let (o, d) = ray64(&cam, i, j);
+            let ours = frame.t[j * cam.width + i];
+            match (ours.is_finite(), reference(o, d)) {
+                (true, Some(t_ref)) => {
+                    rep.hits_compared += 1;
+                    rep.max_dt = rep.max_dt.max((ours as f64 - t_ref).abs());
+                }
+                (false, None) => {}
+                _ if approach(o, d) < near_band => rep.mask_diffs_near_silhouette += 1,
+                _ => rep.mask_diffs_elsewhere += 1,
+            }
+        }
+    }
+    rep
+}
+
+fn spec_frames() -> Vec<Camera> {
+    // SPEC analytic turntable: R = 3, f = 1, up z, 20 frames; frames 0 and 7 (an oblique one).
+    let cams = surround(20, 3.0, 1.0, UpAxis::Z, 256, 256).unwrap();
+    vec![cams[0], cams[7]]
+}
+
+#[test]
+fn sphere_frames_match_quadratic() {
+    let sphere = Sphere::new(Vec3::zeros(), 1.0);
+    let settings = TraceSettings::default();
+    for cam in spec_frames() {
+        let frame = trace(&sphere, &cam, &settings);
+        let rep = compare(&frame, |o, d| sphere_hit(o, d, 1.0), |o, d| (o - d * o.dot(&d)).norm() - 1.0, 1e-3);
+        let rep_abs = rep.mask_diffs_near_silhouette;
+        println!(
+            "sphere: {} hits compared, max |dt| = {:.2e}, mask differences near silhouette {rep_abs}, elsewhere {}",
+            rep.hits_compared, rep.max_dt, rep.mask_diffs_elsewhere
+        );
+        // The unit sphere seen from 3.606 subtends asin(1 / 3.606) = 16.1 degrees: a disc of radius
+        // tan(16.1 deg) * 128 / 1 px (f = 1, half-width 128 px), about 4290 pixels; allow 2% for the rim.
+        let expected = std::f64::consts::PI * (128.0 * (1.0f64 / 13f64.sqrt()).asin().tan()).powi(2);
+        assert!((rep.hits_compared as f64 - expected).abs() < 0.02 * expected, "{} hits", rep.hits_compared);
+        assert!(rep.max_dt <= 1e-4, "max |t - t_ref| = {:e}", rep.max_dt);
+        assert_eq!(rep.mask_diffs_elsewhere, 0);
+    }
+}
+
+#[test]
+fn torus_frames_match_quartic() {
+    let (big_r, r) = (1.0, 0.25);
+    let torus = Torus::new(Vec3::zeros(), big_r as f32, r as f32);
+    let settings = TraceSettings::default();
+    for cam in spec_frames() {
+        let frame = trace(&torus, &cam, &settings);
+        let far = settings.far as f64;
+        let rep = compare(
+            &frame,
+            |o, d| torus_hit(o, d, big_r, r, far),
+            |o, d| closest_approach(o, d, far, |p| torus_sdf(p, big_r, r)),
+            1e-3,
+        );
+        println!(
+            "torus: {} hits compared, max |dt| = {:.2e}, mask differences near silhouette {}, elsewhere {}",
+            rep.hits_compared, rep.max_dt, rep.mask_diffs_near_silhouette, rep.mask_diffs_elsewhere
+        );
+        assert!(rep.hits_compared > 2_000, "the torus covers about 5% of the SPEC frame");
+        assert!(rep.max_dt <= 1e-4, "max |t - t_ref| = {:e}", rep.max_dt);
+        assert_eq!(rep.mask_diffs_elsewhere, 0);
+    }
+}
+
+#[test]
+fn hits_are_never_inside_and_normals_are_unit() {
+    let torus = Torus::new(Vec3::zeros(), 1.0, 0.25);
+    for cam in spec_frames() {
+        let frame = trace(&torus, &cam, &TraceSettings::default());
+        for j in 0..cam.height {
+            for i in 0..cam.width {
+                if let Some(p) = frame.point(i, j) {
+                    // f32 evaluation of the distance at |p| ~ 1 is exact to a few ulp (1e-6).
+                    assert!(torus.distance(p) >= -1e-6, "hit point inside at ({i}, {j})");
+                    assert!((frame.normal[j * cam.width + i].norm() - 1.0).abs() < 1e-5);
+                }
+            }
+        }
+    }
+}
