@@ -1,5 +1,5 @@
 use super::{Bvh, Shape};
-use crate::kernel::{CHUNK, Kernel, eval_batch};
+use crate::kernel::{CHUNK, Kernel};
 use crate::{Aabb, Error, Points, Result, Sdf, Vec3};
 
 /// RGB colour, each channel in `[0, 1]`.
@@ -206,7 +206,7 @@ impl Sdf for BruteForce<'_> {
             let (x, y, z) = (&p.x[start..start + m], &p.y[start..start + m], &p.z[start..start + m]);
             o.fill(f32::INFINITY);
             for s in &self.scene.shapes {
-                eval_batch(s, x, y, z, &mut tmp[..m]);
+                s.eval_slices(x, y, z, &mut tmp[..m]);
                 for j in 0..m {
                     // `<`, as in the scalar path, so the same value wins.
                     if tmp[j] < o[j] {

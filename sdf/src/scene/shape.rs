@@ -1,6 +1,6 @@
 use super::Primitive;
 use crate::error::{finite, positive};
-use crate::kernel::{Kernel, Rows, kernel_batch};
+use crate::kernel::{Kernel, Rows, eval_batch};
 use crate::{Aabb, Mat3, Points, Result, Sdf, Vec3};
 use nalgebra::UnitQuaternion;
 
@@ -96,6 +96,42 @@ impl Shape {
     }
 }
 
+/// A shape with its variant resolved, so a batch loop holds no `match` and vectorises.
+/// Same arithmetic, in the same order, as [`Shape`]'s own kernel.
+struct Placed<'a, P> {
+    translation: Vec3,
+    to_local: Rows,
+    scale: f32,
+    primitive: &'a P,
+}
+
+impl<P: Kernel> Kernel for Placed<'_, P> {
+    #[inline(always)]
+    fn eval(&self, x: f32, y: f32, z: f32) -> f32 {
+        let t = self.translation;
+        let (lx, ly, lz) = self.to_local.apply(x - t.x, y - t.y, z - t.z);
+        self.scale * self.primitive.eval(lx, ly, lz)
+    }
+}
+
+impl Shape {
+    /// Distances at the points `(x, y, z)` into `out`, through the vectorised kernel of this
+    /// shape's primitive kind.
+    pub(crate) fn eval_slices(&self, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) {
+        macro_rules! run {
+            ($($v:ident),*) => {
+                match &self.primitive {
+                    $(Primitive::$v(p) => {
+                        let k = Placed { translation: self.translation, to_local: self.to_local, scale: self.scale, primitive: p };
+                        eval_batch(&k, x, y, z, out)
+                    })*
+                }
+            };
+        }
+        run!(Sphere, Cuboid, RoundedBox, Torus, CappedCylinder, Capsule, CappedCone, Octahedron, Ellipsoid, Plane)
+    }
+}
+
 impl Kernel for Shape {
     #[inline(always)]
     fn eval(&self, x: f32, y: f32, z: f32) -> f32 {
@@ -130,6 +166,7 @@ impl Sdf for Shape {
     }
 
     fn distance_batch(&self, p: Points<'_>, out: &mut [f32]) {
-        kernel_batch(self, p, out);
+        assert_eq!(p.len(), out.len(), "distance_batch: output length differs from the batch");
+        self.eval_slices(p.x, p.y, p.z, out);
     }
 }

@@ -301,6 +301,10 @@ pub fn check_tight(c: &Case, n: usize, seed: u64) {
     }));
     let tol = 0.03 * (b.max - b.min).max();
     for i in 0..3 {
-        assert!(reached.min[i] - b.min[i] <= tol && b.max[i] - reached.max[i] <= tol, "{}: bounds {b:?}, surface reaches {reached:?}", c.name);
+        assert!(
+            reached.min[i] - b.min[i] <= tol && b.max[i] - reached.max[i] <= tol,
+            "{}: bounds {b:?}, surface reaches {reached:?}",
+            c.name
+        );
     }
 }
