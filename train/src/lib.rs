@@ -1,1 +1,2 @@
 //! Neural SDF training (networks, losses, optimisers, datasets, checkpoints).
+pub mod data;

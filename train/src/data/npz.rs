@@ -1,0 +1,36 @@
+//! `.npz` archives: a zip of `.npy` arrays named `<key>.npy` (stored or deflated).
+
+use std::io::{Read, Seek};
+
+use nsr_sdf::Vec3;
+use zip::ZipArchive;
+use zip::result::ZipError;
+
+use super::{DataErrorKind, npy};
+
+/// The (N, 3) array under `key` in an npz archive.
+pub fn read_points<R: Read + Seek>(reader: R, key: &str) -> Result<Vec<Vec3>, DataErrorKind> {
+    let mut zip = ZipArchive::new(reader).map_err(zip_error)?;
+    let name = format!("{key}.npy");
+    if zip.index_for_name(&name).is_none() {
+        let mut keys: Vec<String> =
+            zip.file_names().filter_map(|n| n.ok()).map(|n| n.strip_suffix(".npy").unwrap_or(&n).to_string()).collect();
+        keys.sort();
+        let available = if keys.is_empty() { "nothing".to_string() } else { keys.join(", ") };
+        return Err(DataErrorKind::MissingKey { key: key.to_string(), available });
+    }
+    let mut entry = zip.by_name(&name).map_err(zip_error)?;
+    let mut bytes = Vec::with_capacity(entry.size().min(1 << 30) as usize);
+    entry
+        .read_to_end(&mut bytes)
+        .map_err(|e| DataErrorKind::Truncated(format!("array '{key}' cannot be read whole: {e}")))?;
+    npy::parse_points(&bytes)
+}
+
+fn zip_error(e: ZipError) -> DataErrorKind {
+    match e {
+        ZipError::Io(io) => DataErrorKind::Io(io),
+        // A cut-off archive loses its central directory, which is at the end.
+        other => DataErrorKind::Malformed(format!("not an npz (zip) archive, or truncated: {other}")),
+    }
+}
