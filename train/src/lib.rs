@@ -1,2 +1,3 @@
 //! Neural SDF training (networks, losses, optimisers, datasets, checkpoints).
 pub mod data;
+pub mod eval;
