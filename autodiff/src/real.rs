@@ -34,10 +34,18 @@ pub trait Real:
     fn min(self, other: Self) -> Self;
     /// `C = alpha * op(A) op(B) + beta * C`, the GEMM every matmul goes through.
     fn gemm(alpha: Self, a: ArrayView2<'_, Self>, b: ArrayView2<'_, Self>, beta: Self, c: ArrayViewMut2<'_, Self>);
+    /// `C = act(A B + bias)` (act = ReLU or identity), fused into the GEMM where possible.
+    fn gemm_bias_act(
+        a: ArrayView2<'_, Self>,
+        b: ArrayView2<'_, Self>,
+        bias: &[Self],
+        relu: bool,
+        c: ArrayViewMut2<'_, Self>,
+    );
 }
 
 macro_rules! impl_real {
-    ($t:ty, $gemm:path) => {
+    ($t:ty, $gemm:path, $gemm_bias:path) => {
         impl Real for $t {
             #[inline(always)]
             fn from_f64(v: f64) -> Self {
@@ -96,9 +104,18 @@ macro_rules! impl_real {
             ) {
                 $gemm(alpha, a, b, beta, c)
             }
+            fn gemm_bias_act(
+                a: ArrayView2<'_, Self>,
+                b: ArrayView2<'_, Self>,
+                bias: &[Self],
+                relu: bool,
+                c: ArrayViewMut2<'_, Self>,
+            ) {
+                $gemm_bias(a, b, bias, relu, c)
+            }
         }
     };
 }
 
-impl_real!(f32, crate::gemm::sgemm);
-impl_real!(f64, crate::gemm::dgemm);
+impl_real!(f32, crate::gemm::sgemm, crate::gemm::sgemm_bias_act);
+impl_real!(f64, crate::gemm::dgemm, crate::gemm::gemm_bias_act_portable::<f64>);

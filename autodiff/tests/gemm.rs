@@ -95,3 +95,30 @@ fn avx512_writes_into_strided_and_column_major_outputs() {
     }
     assert!(big.slice(s![.., ..5]).iter().all(|&v| v == 0.0), "columns outside the view untouched");
 }
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn avx512_epilogue_matches_portable() {
+    if !gemm::avx512::available() {
+        return;
+    }
+    // Depth 300 spans two KC blocks: the epilogue must be applied once, after the last.
+    for &(m, k, n) in &[(13, 27, 33), (40, 300, 128)] {
+        let a = fill((m, k), 6);
+        let b = fill((k, n), 7);
+        let bias: Vec<f32> = (0..n).map(|j| (j as f32 - 16.0) * 0.05).collect();
+        for relu in [false, true] {
+            let mut fused = Array2::<f32>::zeros((m, n));
+            gemm::sgemm_bias_act(a.view(), b.view(), &bias, relu, fused.view_mut());
+            let mut plain = Array2::<f32>::zeros((m, n));
+            gemm::gemm_bias_act_portable(a.view(), b.view(), &bias, relu, plain.view_mut());
+            // Same products, different summation order: within gamma_k of sum |a||b| <= k.
+            let tol = 2.0 * (k as f32) * f32::EPSILON * k as f32;
+            let err = fused.iter().zip(plain.iter()).fold(0.0f32, |e, (x, y)| e.max((x - y).abs()));
+            assert!(err <= tol, "{m}x{k}x{n} relu={relu}: {err}");
+            if relu {
+                assert!(fused.iter().all(|&v| v >= 0.0));
+            }
+        }
+    }
+}

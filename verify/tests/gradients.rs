@@ -282,6 +282,25 @@ fn matmul_all_transposes() {
     }
 }
 
+#[test]
+fn fused_linear_layer_and_relu_grad() {
+    let mut rng = Rng(7);
+    for relu in [false, true] {
+        // Inputs away from 0 keep preactivations off the ReLU kink for this seed (checked below).
+        let x = rng.signed((5, 3), 0.2, 1.0);
+        let w = rng.signed((3, 4), 0.2, 1.0);
+        let b = rng.signed((1, 4), 0.2, 1.0);
+        let z = x.dot(&w) + &b;
+        assert!(z.iter().all(|v| v.abs() > 1e-3), "preactivation too close to the kink");
+        // The square gives the layer's second derivative in x and W (ReLU itself has none).
+        let f = move |v: &[Var<f64>]| v[0].linear(&v[1], &v[2], relu).square();
+        check(&format!("linear relu={relu}"), &f, vec![x, w, b], true);
+    }
+    let g = rng.array((3, 4), -1.0, 1.0);
+    let x = rng.signed((3, 4), 0.2, 1.0);
+    check("relu_grad", &|v: &[Var<f64>]| v[0].relu_grad(&v[1]).square(), vec![g, x], true);
+}
+
 /// The `points` model: harmonic encoding (4 frequencies, input kept) -> hidden layers -> linear 1.
 #[derive(Clone, Copy)]
 enum Act {

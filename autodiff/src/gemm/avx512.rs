@@ -37,7 +37,34 @@ pub fn available() -> bool {
 ///
 /// # Panics
 /// If the CPU lacks AVX-512F ([`available`]) or the shapes disagree.
-pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f32, mut c: ArrayViewMut2<'_, f32>) {
+pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f32, c: ArrayViewMut2<'_, f32>) {
+    sgemm_ex(alpha, a, b, beta, c, Epilogue::default(), true)
+}
+
+/// What the kernel applies to each finished tile before storing it: `C = act(C + bias)`,
+/// folded into the GEMM so a linear layer costs one pass over its output.
+#[derive(Clone, Copy, Default)]
+pub struct Epilogue<'a> {
+    /// A row added to every row of C (length n).
+    pub bias: Option<&'a [f32]>,
+    /// Apply `max(., 0)` after the bias.
+    pub relu: bool,
+}
+
+/// [`sgemm`] with an [`Epilogue`], optionally restricted to the calling thread (for callers
+/// that already split work over the cores).
+///
+/// # Panics
+/// If the CPU lacks AVX-512F, the shapes disagree, or the bias length is not n.
+pub fn sgemm_ex(
+    alpha: f32,
+    a: ArrayView2<'_, f32>,
+    b: ArrayView2<'_, f32>,
+    beta: f32,
+    mut c: ArrayViewMut2<'_, f32>,
+    epi: Epilogue<'_>,
+    parallel: bool,
+) {
     assert!(available(), "AVX-512F not available");
     let (m, k) = a.dim();
     let (k2, n) = b.dim();
@@ -46,15 +73,20 @@ pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f
     if m == 0 || n == 0 {
         return;
     }
-    if k == 0 || alpha == 0.0 {
-        c.map_inplace(|v| *v = if beta == 0.0 { 0.0 } else { beta * *v });
-        return;
+    if let Some(bias) = epi.bias {
+        assert_eq!(bias.len(), n, "bias length");
     }
-    if c.strides()[1] != 1 || c.strides()[0] < 0 {
-        // Rare layouts: compute into a row-major temporary and fold it in.
+    if k == 0 || alpha == 0.0 || c.strides()[1] != 1 || c.strides()[0] < 0 {
+        // Degenerate or rare layouts: compute into a row-major temporary and fold it in.
         let mut tmp = ndarray::Array2::<f32>::zeros((m, n));
-        sgemm(alpha, a, b, 0.0, tmp.view_mut());
+        if k > 0 && alpha != 0.0 {
+            sgemm_ex(alpha, a, b, 0.0, tmp.view_mut(), Epilogue::default(), parallel);
+        }
         ndarray::Zip::from(&mut c).and(&tmp).for_each(|c, &t| *c = if beta == 0.0 { t } else { beta * *c + t });
+        ndarray::Zip::indexed(&mut c).for_each(|(_, j), v| {
+            let x = *v + epi.bias.map_or(0.0, |b| b[j]);
+            *v = if epi.relu { x.max(0.0) } else { x };
+        });
         return;
     }
     if beta != 0.0 && beta != 1.0 {
@@ -69,7 +101,7 @@ pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f
         let ldc = c.strides()[0] as usize;
         let cptr = SendPtr(c.as_mut_ptr());
         let bp: &[f32] = &pb;
-        let serial = m * n * k < PAR_MIN_FLOPS;
+        let serial = !parallel || m * n * k < PAR_MIN_FLOPS;
         let threads = if serial { 1 } else { rayon::current_num_threads().max(1) };
         let mc = MC_MAX.min(m.div_ceil(threads).div_ceil(MR) * MR);
         let blocks = m.div_ceil(mc);
@@ -82,7 +114,7 @@ pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f
                     let r0 = blk * mc;
                     let rows = mc.min(m - r0);
                     // SAFETY: each block writes only rows r0..r0+rows of C, disjoint across tasks.
-                    unsafe { block(alpha, &a, r0, rows, k, n, bp, &mut pa, cp.0, ldc, overwrite) };
+                    unsafe { block(alpha, &a, r0, rows, k, n, bp, &mut pa, cp.0, ldc, overwrite, epi) };
                 }
             });
         };
@@ -161,6 +193,7 @@ unsafe fn block(
     c: *mut f32,
     ldc: usize,
     overwrite: bool,
+    epi: Epilogue<'_>,
 ) {
     let panels = n.div_ceil(NR);
     let micro = rows.div_ceil(MR);
@@ -168,6 +201,7 @@ unsafe fn block(
         let kc = KC.min(k - kb);
         pack_a(a, r0, rows, kb, kc, pa);
         let first = kb == 0 && overwrite;
+        let last = kb + kc == k;
         for p in 0..panels {
             let c0 = p * NR;
             let w = NR.min(n - c0);
@@ -180,16 +214,24 @@ unsafe fn block(
                 0
             };
             let bpp = bp[kb * panels * NR + p * kc * NR..].as_ptr();
+            let tail = last.then_some(Tail { bias: epi.bias.map(|b| b[c0..].as_ptr()), relu: epi.relu });
             for mp in 0..micro {
                 let h = MR.min(rows - mp * MR);
                 // SAFETY: the caller guarantees C's rows; masks keep stores inside column n.
                 unsafe {
                     let cp = c.add((r0 + mp * MR) * ldc + c0);
-                    kernel(kc, pa[mp * kc * MR..].as_ptr(), bpp, cp, ldc, h, m0, m1, alpha, first);
+                    kernel(kc, pa[mp * kc * MR..].as_ptr(), bpp, cp, ldc, h, m0, m1, alpha, first, tail);
                 }
             }
         }
     }
+}
+
+/// The epilogue as the kernel sees it, for the last depth block only.
+#[derive(Clone, Copy)]
+struct Tail {
+    bias: Option<*const f32>,
+    relu: bool,
 }
 
 /// The 12 x 32 micro-kernel: `C[0..h, 0..32] (=|+=) alpha * Ap^T Bp` over depth `kc`.
@@ -206,6 +248,7 @@ unsafe fn kernel(
     m1: __mmask16,
     alpha: f32,
     overwrite: bool,
+    tail: Option<Tail>,
 ) {
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
     let mut ap = ap;
@@ -225,6 +268,13 @@ unsafe fn kernel(
         }
     }
     let va = _mm512_set1_ps(alpha);
+    let zero = _mm512_setzero_ps();
+    // SAFETY: the bias row has n entries and the masks stop at column n.
+    let (bias0, bias1) = match tail.and_then(|t| t.bias) {
+        Some(b) => unsafe { (_mm512_maskz_loadu_ps(m0, b), _mm512_maskz_loadu_ps(m1, b.add(16))) },
+        None => (zero, zero),
+    };
+    let relu = tail.is_some_and(|t| t.relu);
     for (i, acc) in acc.iter().enumerate() {
         if i < h {
             // SAFETY: row i < h exists in C; masks limit the columns.
@@ -235,6 +285,14 @@ unsafe fn kernel(
                 if !overwrite {
                     r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(m0, p));
                     r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(m1, p.add(16)));
+                }
+                if tail.is_some() {
+                    r0 = _mm512_add_ps(r0, bias0);
+                    r1 = _mm512_add_ps(r1, bias1);
+                    if relu {
+                        r0 = _mm512_max_ps(r0, zero);
+                        r1 = _mm512_max_ps(r1, zero);
+                    }
                 }
                 _mm512_mask_storeu_ps(p, m0, r0);
                 _mm512_mask_storeu_ps(p.add(16), m1, r1);

@@ -54,6 +54,39 @@ pub fn sgemm_portable(
     general_mat_mul(alpha, &a, &b, beta, &mut c);
 }
 
+/// `C = act(A B + bias)` in `f32`, the epilogue fused into the kernel where it can be.
+pub fn sgemm_bias_act(
+    a: ArrayView2<'_, f32>,
+    b: ArrayView2<'_, f32>,
+    bias: &[f32],
+    relu: bool,
+    c: ArrayViewMut2<'_, f32>,
+) {
+    match kernel() {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => avx512::sgemm_ex(1.0, a, b, 0.0, c, avx512::Epilogue { bias: Some(bias), relu }, true),
+        _ => gemm_bias_act_portable(a, b, bias, relu, c),
+    }
+}
+
+/// Portable `C = act(A B + bias)`: GEMM, then one pass for bias and activation.
+pub fn gemm_bias_act_portable<T: crate::Real>(
+    a: ArrayView2<'_, T>,
+    b: ArrayView2<'_, T>,
+    bias: &[T],
+    relu: bool,
+    mut c: ArrayViewMut2<'_, T>,
+) {
+    T::gemm(T::one(), a, b, T::zero(), c.view_mut());
+    let _g = crate::ftz::FtzGuard::new();
+    for mut row in c.rows_mut() {
+        for (v, &b) in row.iter_mut().zip(bias) {
+            let x = *v + b;
+            *v = if relu && !(x > T::zero()) { T::zero() } else { x };
+        }
+    }
+}
+
 /// `C = alpha A B + beta C` in `f64`.
 pub fn dgemm(alpha: f64, a: ArrayView2<'_, f64>, b: ArrayView2<'_, f64>, beta: f64, mut c: ArrayViewMut2<'_, f64>) {
     general_mat_mul(alpha, &a, &b, beta, &mut c);

@@ -1,0 +1,117 @@
+//! W2 of SPEC section 5: one training step of the `points` config on the generic tape, and the
+//! MLP's no-grad forward over a 131072-point rendering chunk.
+//!
+//! Network (SPEC `points`): harmonic encoding with 4 frequencies (27 inputs), 6 hidden layers of
+//! 128 with ReLU, a linear output. Step: 4096 surface points (loss mean |d|) and 4096 random
+//! points in [-4, 4]^3 (inter term 0.1 mean exp(-100 |d|), eikonal term 0.02 mean | |grad d| - 1 |),
+//! gradients of the total with respect to all weights, then one `autodiff::optim::Adam` update
+//! (lr 1e-4).
+//!
+//! `cargo bench -p nsr-autodiff --bench w2`
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use ndarray::Array2;
+use nsr_autodiff::optim::Adam;
+use nsr_autodiff::{ParamSet, Tape, Var, concat, grad};
+use std::hint::black_box;
+
+const FREQS: usize = 4;
+const HIDDEN: usize = 128;
+const LAYERS: usize = 6;
+const BATCH: usize = 4096;
+
+/// A small deterministic generator (xorshift) so the bench needs no extra crates.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
+    }
+    fn array(&mut self, shape: (usize, usize), lo: f32, hi: f32) -> Array2<f32> {
+        Array2::from_shape_simple_fn(shape, || self.uniform(lo, hi))
+    }
+}
+
+fn model(rng: &mut Rng) -> ParamSet<f32> {
+    let mut ps = ParamSet::new();
+    let mut fan_in = 3 * (1 + 2 * FREQS);
+    for l in 0..=LAYERS {
+        let out = if l == LAYERS { 1 } else { HIDDEN };
+        let bound = (6.0 / fan_in as f32).sqrt();
+        ps.add(format!("layer{l}.weight"), rng.array((fan_in, out), -bound, bound)).unwrap();
+        ps.add(format!("layer{l}.bias"), rng.array((1, out), -0.01, 0.01)).unwrap();
+        fan_in = out;
+    }
+    ps
+}
+
+fn encode(x: &Var<f32>) -> Var<f32> {
+    let mut parts = vec![x.clone()];
+    for k in 0..FREQS {
+        let s = x.scale((1u32 << k) as f32);
+        parts.push(s.sin());
+        parts.push(s.cos());
+    }
+    concat(&parts.iter().collect::<Vec<_>>(), 1)
+}
+
+fn mlp(x: &Var<f32>, w: &[Var<f32>]) -> Var<f32> {
+    let mut h = encode(x);
+    for l in 0..=LAYERS {
+        h = h.matmul(&w[2 * l]).add(&w[2 * l + 1]);
+        if l < LAYERS {
+            h = h.relu();
+        }
+    }
+    h
+}
+
+fn step(ps: &mut ParamSet<f32>, adam: &mut Adam<f32>, surface: &Array2<f32>, random: &Array2<f32>) -> f32 {
+    let tape = Tape::new();
+    let w = ps.leaves(&tape);
+    let d_surf = mlp(&tape.constant(surface.clone()), &w);
+    let xe = tape.var(random.clone());
+    let d_eik = mlp(&xe, &w);
+    let [g] = grad(&[&d_eik.sum()], &[&xe], true).unwrap().try_into().unwrap();
+    let surface_loss = d_surf.abs().mean();
+    let inter = d_eik.abs().scale(-100.0).exp().mean();
+    let eikonal = g.norm(1).shift(-1.0).abs().mean();
+    let loss = surface_loss.add(&inter.scale(0.1)).add(&eikonal.scale(0.02));
+    let grads = grad(&[&loss], &w.iter().collect::<Vec<_>>(), false).unwrap();
+    drop(w);
+    ps.zero_grad();
+    ps.accumulate(&grads);
+    adam.step(ps);
+    loss.item()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut rng = Rng(0x5EED);
+    let mut ps = model(&mut rng);
+    let mut adam = Adam::new(1e-4);
+    let surface = rng.array((BATCH, 3), -1.0, 1.0);
+    let random = rng.array((BATCH, 3), -4.0, 4.0);
+    let mut group = c.benchmark_group("w2");
+    group.sample_size(20);
+    group.bench_function("points_step", |b| b.iter(|| black_box(step(&mut ps, &mut adam, &surface, &random))));
+    group.finish();
+
+    let n = 131072;
+    let x = rng.array((n, 3), -4.0, 4.0);
+    let mut group = c.benchmark_group("mlp");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(n as u64));
+    group.bench_function("forward_131072", |b| {
+        b.iter(|| {
+            let tape = Tape::new();
+            let w = ps.leaves(&tape);
+            tape.no_grad(|| black_box(mlp(&tape.constant(x.clone()), &w).value().sum()))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
