@@ -36,9 +36,8 @@ impl Capsule {
         let (ex, ey, ez) = (self.b.x - self.a.x, self.b.y - self.a.y, self.b.z - self.a.z);
         let ee = ex * ex + ey * ey + ez * ez;
         let t = (px * ex + py * ey + pz * ez) / ee;
-        // ee == 0 (a sphere) gives NaN or inf here; `max` then `min` map those to a clamped value
-        // except NaN, which the select below sends to 0.
-        let t = t.max(0.0).min(1.0);
+        // ee == 0 (a sphere) gives NaN or inf here; the select below sends that case to 0.
+        let t = t.clamp(0.0, 1.0);
         if ee > 0.0 { t } else { 0.0 }
     }
 }

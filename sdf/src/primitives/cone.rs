@@ -64,7 +64,7 @@ impl CappedCone {
         let (ex, ez) = (b[0] - a[0], b[1] - a[1]);
         let ee = ex * ex + ez * ez;
         let t = ((r - a[0]) * ex + (z - a[1]) * ez) / ee;
-        let t = t.max(0.0).min(1.0);
+        let t = t.clamp(0.0, 1.0);
         let t = if ee > 0.0 { t } else { 0.0 };
         let (nx, nz) = (a[0] + t * ex, a[1] + t * ez);
         let (dx, dz) = (r - nx, z - nz);

@@ -4,6 +4,7 @@
 mod builders;
 mod bvh;
 mod primitive;
+#[allow(clippy::module_inception)] // `scene::scene` holds the `Scene` type itself
 mod scene;
 mod shape;
 
