@@ -26,7 +26,7 @@ impl PointCloud {
                     return Err(DataErrorKind::Normals(format!("{} normals for {} points", n.len(), points.len())));
                 }
                 check_finite("normal", &n)?;
-                if let Some(i) = n.iter().position(|v| !(v.norm() > 0.0)) {
+                if let Some(i) = n.iter().position(|v| v.norm() == 0.0) {
                     return Err(DataErrorKind::Normals(format!("normal {i} has zero length")));
                 }
                 Some(n.into_iter().map(|v| v.normalize()).collect())

@@ -1,0 +1,41 @@
+use std::path::PathBuf;
+
+/// Why a checkpoint could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// A file operation failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory involved.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The sidecar is not a checkpoint description this version reads.
+    #[error("{}: bad checkpoint sidecar: {problem}", path.display())]
+    Sidecar {
+        /// The sidecar file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A tensor file does not match what the sidecar recorded, or is not valid safetensors.
+    #[error("{}: bad tensor file: {problem}", path.display())]
+    Tensors {
+        /// The tensor file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A tensor handed to `save` is inconsistent (shape against data) or holds NaN/Inf.
+    #[error("tensor '{name}': {problem}")]
+    BadTensor {
+        /// Tensor name.
+        name: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// Result of checkpoint operations.
+pub type Result<T> = std::result::Result<T, CheckpointError>;

@@ -1,0 +1,156 @@
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::atomic::{TMP_PREFIX, fnv1a64, sync_dir, write_atomic};
+use super::tensors::{TensorMap, check, decode, encode};
+use super::{CheckpointError, Result};
+
+/// Name of the sidecar in a checkpoint directory; its presence marks a complete checkpoint.
+pub const SIDECAR: &str = "checkpoint.json";
+
+const FORMAT: &str = "nsr-checkpoint";
+const VERSION: u32 = 1;
+
+/// Everything needed to resume training: weights, optimiser state, RNG state and the config.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checkpoint {
+    /// Epochs (or steps) completed.
+    pub epoch: u64,
+    /// The run's configuration, as loaded.
+    pub config: Value,
+    /// Network parameters by stable name.
+    pub weights: TensorMap,
+    /// Optimiser tensors (e.g. Adam's `m.<param>` and `v.<param>`).
+    pub optimizer: TensorMap,
+    /// Optimiser scalars (step count, learning rate, betas), as the optimiser chooses to store them.
+    pub optimizer_state: Value,
+    /// The random generator's state, as the trainer serialises it.
+    pub rng: Value,
+}
+
+/// A tensor file as the sidecar records it: name, length and checksum.
+#[derive(Serialize, Deserialize)]
+struct FileRef {
+    file: String,
+    bytes: u64,
+    fnv1a64: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Sidecar {
+    format: String,
+    version: u32,
+    epoch: u64,
+    weights: FileRef,
+    optimizer: FileRef,
+    optimizer_state: Value,
+    rng: Value,
+    config: Value,
+}
+
+/// Write `ckpt` into directory `dir` (created if needed) and return the sidecar's path.
+///
+/// Crash-safe: the two tensor files get fresh names and are written atomically first; the sidecar
+/// that names them is replaced atomically last, so a process killed at any instant leaves
+/// `checkpoint.json` describing either the previous checkpoint or this one, both complete. Files
+/// the new sidecar no longer names (and temporaries of interrupted writes) are removed afterwards.
+pub fn save_checkpoint(dir: &Path, ckpt: &Checkpoint) -> Result<PathBuf> {
+    check(&ckpt.weights)?;
+    check(&ckpt.optimizer)?;
+    std::fs::create_dir_all(dir).map_err(|source| CheckpointError::Io { path: dir.to_path_buf(), source })?;
+    // Unique per save, so a rewrite of the same epoch never replaces a file the current sidecar names.
+    let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let tag = format!("{:010}-{:x}-{}", ckpt.epoch, stamp, std::process::id());
+    let put = |kind: &str, tensors: &TensorMap| -> Result<FileRef> {
+        let bytes = encode(tensors)?;
+        let file = format!("{kind}-{tag}.safetensors");
+        write_atomic(dir, &file, &bytes)?;
+        Ok(FileRef { file, bytes: bytes.len() as u64, fnv1a64: format!("{:016x}", fnv1a64(&bytes)) })
+    };
+    let weights = put("weights", &ckpt.weights)?;
+    let optimizer = put("optimizer", &ckpt.optimizer)?;
+    let keep = [weights.file.clone(), optimizer.file.clone()];
+    let sidecar = Sidecar {
+        format: FORMAT.into(),
+        version: VERSION,
+        epoch: ckpt.epoch,
+        weights,
+        optimizer,
+        optimizer_state: ckpt.optimizer_state.clone(),
+        rng: ckpt.rng.clone(),
+        config: ckpt.config.clone(),
+    };
+    let json = serde_json::to_vec_pretty(&sidecar).expect("a sidecar of JSON values serialises");
+    write_atomic(dir, SIDECAR, &json)?;
+    remove_stale(dir, &keep)?;
+    Ok(dir.join(SIDECAR))
+}
+
+/// Delete tensor files other than `keep`, and temporaries, after a sidecar commit.
+fn remove_stale(dir: &Path, keep: &[String]) -> Result<()> {
+    let io = |source| CheckpointError::Io { path: dir.to_path_buf(), source };
+    for entry in std::fs::read_dir(dir).map_err(io)? {
+        let name = entry.map_err(io)?.file_name().to_string_lossy().into_owned();
+        let ours = name.starts_with(TMP_PREFIX)
+            || ((name.starts_with("weights-") || name.starts_with("optimizer-")) && name.ends_with(".safetensors"));
+        if ours && !keep.contains(&name) {
+            // Another process may have removed it first; only a failure that leaves it matters.
+            let p = dir.join(&name);
+            if let Err(source) = std::fs::remove_file(&p)
+                && source.kind() != std::io::ErrorKind::NotFound
+            {
+                return Err(CheckpointError::Io { path: p, source });
+            }
+        }
+    }
+    sync_dir(dir)
+}
+
+/// Load the checkpoint in directory `path` (or named by its sidecar file), checking that the
+/// sidecar parses and that both tensor files have the recorded length and checksum and decode
+/// as finite F32 safetensors.
+pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
+    let sidecar_path = if path.is_dir() { path.join(SIDECAR) } else { path.to_path_buf() };
+    let dir = sidecar_path.parent().unwrap_or(Path::new("."));
+    let text =
+        std::fs::read(&sidecar_path).map_err(|source| CheckpointError::Io { path: sidecar_path.clone(), source })?;
+    let bad = |problem: String| CheckpointError::Sidecar { path: sidecar_path.clone(), problem };
+    let s: Sidecar = serde_json::from_slice(&text).map_err(|e| bad(e.to_string()))?;
+    if s.format != FORMAT || s.version != VERSION {
+        return Err(bad(format!(
+            "format '{}' version {} (this build reads '{FORMAT}' {VERSION})",
+            s.format, s.version
+        )));
+    }
+    let read = |r: &FileRef| -> Result<TensorMap> {
+        if r.file.contains(['/', '\\']) || r.file.starts_with('.') {
+            return Err(bad(format!("tensor file name '{}' leaves the checkpoint directory", r.file)));
+        }
+        let p = dir.join(&r.file);
+        let bytes = std::fs::read(&p).map_err(|source| CheckpointError::Io { path: p.clone(), source })?;
+        let tensors_bad = |problem: String| CheckpointError::Tensors { path: p.clone(), problem };
+        if bytes.len() as u64 != r.bytes {
+            return Err(tensors_bad(format!("{} bytes, the sidecar recorded {}", bytes.len(), r.bytes)));
+        }
+        let sum = format!("{:016x}", fnv1a64(&bytes));
+        if sum != r.fnv1a64 {
+            return Err(tensors_bad(format!("checksum {sum}, the sidecar recorded {}", r.fnv1a64)));
+        }
+        decode(&bytes, &p)
+    };
+    Ok(Checkpoint {
+        epoch: s.epoch,
+        weights: read(&s.weights)?,
+        optimizer: read(&s.optimizer)?,
+        optimizer_state: s.optimizer_state,
+        rng: s.rng,
+        config: s.config,
+    })
+}
+
+/// True when `dir` holds a checkpoint sidecar (whether it loads is for [`load_checkpoint`] to say).
+pub fn has_checkpoint(dir: &Path) -> bool {
+    dir.join(SIDECAR).is_file()
+}
