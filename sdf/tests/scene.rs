@@ -43,8 +43,9 @@ proptest! {
             let jitter = Vec3::new(r.random::<f32>() - 0.5, r.random::<f32>() - 0.5, r.random::<f32>() - 0.5) * 0.05 * extent;
             assert_same(&scene, s.translation() + jitter)?;
         }
-        for _ in 0..10 {
-            assert_same(&scene, point_in(&mut r, &b) * 1e3)?;
+        for scale in [1e3, 1e18, 1e19, 3e19, 1e30] {
+            // Far away, up to and past where squared coordinates overflow f32.
+            assert_same(&scene, point_in(&mut r, &b) * scale)?;
         }
     }
 }

@@ -129,7 +129,8 @@ impl Bvh {
 
     /// Folds the shapes' distances at `p` into `(best, index)`, visiting only nodes whose box's
     /// signed distance (a lower bound on every distance inside it, negative values included)
-    /// can beat `best`; the nearer child first, the farther one on the stack.
+    /// can beat `best`; the nearer child first, the farther one on the stack. Comparisons run on
+    /// [`key`]s, which order like the distances and save a square root per box.
     #[inline(always)]
     pub(crate) fn nearest(&self, p: Vec3, best: f32, index: u32) -> (f32, u32) {
         self.traverse::<false>(p, best, index, &mut 0)
@@ -152,7 +153,7 @@ impl Bvh {
         let mut stack = [(0u32, 0.0f32); STACK];
         let mut sp = 0usize;
         let mut node = 0usize;
-        if self.nodes[0].bounds.signed_distance(p) >= best + slack {
+        if !visit(box_key(&self.nodes[0].bounds, p), key(best + slack)) {
             return (best, index);
         }
         loop {
@@ -171,14 +172,14 @@ impl Bvh {
                 }
             } else {
                 let (l, r) = (node + 1, n.index as usize);
-                let (dl, dr) = (self.nodes[l].bounds.signed_distance(p), self.nodes[r].bounds.signed_distance(p));
+                let (dl, dr) = (box_key(&self.nodes[l].bounds, p), box_key(&self.nodes[r].bounds, p));
                 let ((near, dn), (far, df)) = if dl <= dr { ((l, dl), (r, dr)) } else { ((r, dr), (l, dl)) };
-                let limit = best + slack;
-                if df < limit {
+                let limit = key(best + slack);
+                if visit(df, limit) {
                     stack[sp] = (far as u32, df);
                     sp += 1;
                 }
-                if dn < limit {
+                if visit(dn, limit) {
                     node = near;
                     continue;
                 }
@@ -189,7 +190,7 @@ impl Bvh {
                 }
                 sp -= 1;
                 let (nd, d) = stack[sp];
-                if d < best + slack {
+                if visit(d, key(best + slack)) {
                     node = nd as usize;
                     break;
                 }
@@ -202,6 +203,34 @@ impl Bvh {
     pub(crate) fn leaves(&self) -> impl Iterator<Item = (&Shape, u32)> {
         self.shapes.iter().zip(self.order.iter().copied())
     }
+}
+
+/// `d |d|`: strictly increasing in `d`, so comparing keys is comparing signed distances, and
+/// the key of a box's signed distance needs no square root.
+#[inline(always)]
+fn key(d: f32) -> f32 {
+    d * d.abs()
+}
+
+/// Whether a box with key `k` can hold a distance below the one with key `limit`. An infinite
+/// limit (no shape found yet, or squares overflowing f32 for coordinates near 1e19) visits
+/// everything, so the result stays exact where the keys cannot tell boxes apart.
+#[inline(always)]
+fn visit(k: f32, limit: f32) -> bool {
+    k < limit || limit == f32::INFINITY
+}
+
+/// `key(b.signed_distance(p))` without the square root: outside, the squared distance;
+/// inside (all offsets <= 0), minus the squared depth.
+#[inline(always)]
+fn box_key(b: &Aabb, p: Vec3) -> f32 {
+    let qx = (b.min.x - p.x).max(p.x - b.max.x);
+    let qy = (b.min.y - p.y).max(p.y - b.max.y);
+    let qz = (b.min.z - p.z).max(p.z - b.max.z);
+    let (ox, oy, oz) = (qx.max(0.0), qy.max(0.0), qz.max(0.0));
+    let o2 = ox * ox + oy * oy + oz * oz;
+    let m = qx.max(qy).max(qz);
+    if o2 > 0.0 { o2 } else { -(m * m) }
 }
 
 /// Bin of a centroid coordinate `c` in `[lo, lo + extent]`.
