@@ -92,30 +92,31 @@ impl MarchingCubes {
         let mut vertices: Vec<Vec3> = Vec::new();
         let mut triangles: Vec<[u32; 3]> = Vec::new();
         let (mut v0, mut v1) = (Vec::new(), Vec::new());
+        let (mut s0, mut s1) = (Vec::new(), Vec::new());
         let mut bottom = Layer::new(n);
         let mut top = Layer::new(n);
         let mut ze = vec![NONE; n * n];
 
         eval(0, &mut v0)?;
-        bottom.fill(&v0, n, coord(2, 0), &xs, &ys, &mut vertices);
+        signs(&v0, &mut s0);
+        bottom.fill(&v0, &s0, n, coord(2, 0), &xs, &ys, &mut vertices);
         for k in 0..n - 1 {
             eval(k + 1, &mut v1)?;
-            top.fill(&v1, n, coord(2, k + 1), &xs, &ys, &mut vertices);
+            signs(&v1, &mut s1);
+            top.fill(&v1, &s1, n, coord(2, k + 1), &xs, &ys, &mut vertices);
             // Vertical edges between the two slabs.
             let (z0, z1) = (coord(2, k), coord(2, k + 1));
-            let found: Vec<(usize, Vec3)> = (0..n * n)
-                .into_par_iter()
-                .filter_map(|p| crossing(v0[p], v1[p]).map(|t| (p, Vec3::new(xs[p], ys[p], z0 + t * (z1 - z0)))))
-                .collect();
+            let found = crossings_by_row(n, n, |j, i| {
+                let p = j * n + i;
+                (s0[p] != s1[p]).then(|| (p, Vec3::new(xs[p], ys[p], z0 + at(v0[p], v1[p]) * (z1 - z0))))
+            });
             ze.fill(NONE);
-            for (p, pos) in found {
-                ze[p] = vertices.len() as u32;
-                vertices.push(pos);
-            }
+            number(found, &mut ze, &mut vertices);
             let rows: Vec<Vec<[u32; 3]>> =
-                (0..n - 1).into_par_iter().map(|j| cell_row(j, n, [&v0, &v1], [&bottom, &top], &ze)).collect();
+                (0..n - 1).into_par_iter().map(|j| cell_row(j, n, [&s0, &s1], [&bottom, &top], &ze)).collect();
             rows.into_iter().for_each(|r| triangles.extend(r));
             std::mem::swap(&mut v0, &mut v1);
+            std::mem::swap(&mut s0, &mut s1);
             std::mem::swap(&mut bottom, &mut top);
         }
 
@@ -124,13 +125,33 @@ impl MarchingCubes {
     }
 }
 
-/// Where along an edge from value `a` to `b` (both relative to the level) the surface crosses, or
-/// `None` when both ends are on the same side. "Inside" is strictly below the level.
-fn crossing(a: f32, b: f32) -> Option<f32> {
-    ((a < 0.0) != (b < 0.0)).then(|| {
-        // One value < 0 <= the other, so a - b is nonzero and t lies in [0, 1].
-        (a / (a - b)).clamp(0.0, 1.0)
-    })
+/// 1 where a sample is inside (strictly below the level), else 0.
+fn signs(v: &[f32], out: &mut Vec<u8>) {
+    out.clear();
+    out.extend(v.iter().map(|&x| (x < 0.0) as u8));
+}
+
+/// Where along an edge from value `a` to `b` (relative to the level, on opposite sides) the
+/// linear interpolant crosses zero. One value is < 0 <= the other, so `a - b` is nonzero.
+fn at(a: f32, b: f32) -> f32 {
+    (a / (a - b)).clamp(0.0, 1.0)
+}
+
+/// `found(j, i)` over `rows` x `cols`, rows in parallel, kept in row-major order.
+fn crossings_by_row<F>(rows: usize, cols: usize, found: F) -> Vec<Vec<(usize, Vec3)>>
+where
+    F: Fn(usize, usize) -> Option<(usize, Vec3)> + Sync,
+{
+    (0..rows).into_par_iter().map(|j| (0..cols).filter_map(|i| found(j, i)).collect()).collect()
+}
+
+/// Give the found vertices consecutive indices in that order, so the mesh does not depend on the
+/// thread count.
+fn number(found: Vec<Vec<(usize, Vec3)>>, slots: &mut [u32], vertices: &mut Vec<Vec3>) {
+    for (e, pos) in found.into_iter().flatten() {
+        slots[e] = vertices.len() as u32;
+        vertices.push(pos);
+    }
 }
 
 /// Vertex indices on the x- and y-directed edges of one z-slab.
@@ -146,45 +167,38 @@ impl Layer {
         Self { x: vec![NONE; (n - 1) * n], y: vec![NONE; n * (n - 1)] }
     }
 
-    /// Find this slab's in-plane crossings (in parallel) and number them in a fixed order, so the
-    /// mesh does not depend on the thread count.
-    fn fill(&mut self, v: &[f32], n: usize, z: f32, xs: &[f32], ys: &[f32], vertices: &mut Vec<Vec3>) {
-        let xf: Vec<(usize, Vec3)> = (0..(n - 1) * n)
-            .into_par_iter()
-            .filter_map(|e| {
-                let p = (e / (n - 1)) * n + e % (n - 1);
-                crossing(v[p], v[p + 1]).map(|t| (e, Vec3::new(xs[p] + t * (xs[p + 1] - xs[p]), ys[p], z)))
-            })
-            .collect();
-        let yf: Vec<(usize, Vec3)> = (0..n * (n - 1))
-            .into_par_iter()
-            .filter_map(|p| crossing(v[p], v[p + n]).map(|t| (p, Vec3::new(xs[p], ys[p] + t * (ys[p + n] - ys[p]), z))))
-            .collect();
+    /// Find this slab's in-plane crossings (rows in parallel) and number them.
+    #[allow(clippy::too_many_arguments)]
+    fn fill(&mut self, v: &[f32], s: &[u8], n: usize, z: f32, xs: &[f32], ys: &[f32], vertices: &mut Vec<Vec3>) {
+        let xf = crossings_by_row(n, n - 1, |j, i| {
+            let p = j * n + i;
+            let pos = || Vec3::new(xs[p] + at(v[p], v[p + 1]) * (xs[p + 1] - xs[p]), ys[p], z);
+            (s[p] != s[p + 1]).then(|| (j * (n - 1) + i, pos()))
+        });
+        let yf = crossings_by_row(n - 1, n, |j, i| {
+            let p = j * n + i;
+            (s[p] != s[p + n]).then(|| (p, Vec3::new(xs[p], ys[p] + at(v[p], v[p + n]) * (ys[p + n] - ys[p]), z)))
+        });
         self.x.fill(NONE);
         self.y.fill(NONE);
-        for (e, pos) in xf {
-            self.x[e] = vertices.len() as u32;
-            vertices.push(pos);
-        }
-        for (e, pos) in yf {
-            self.y[e] = vertices.len() as u32;
-            vertices.push(pos);
-        }
+        number(xf, &mut self.x, vertices);
+        number(yf, &mut self.y, vertices);
     }
 }
 
 /// Triangles of the cells in row `j` between two slabs.
-fn cell_row(j: usize, n: usize, v: [&[f32]; 2], layers: [&Layer; 2], ze: &[u32]) -> Vec<[u32; 3]> {
+fn cell_row(j: usize, n: usize, s: [&[u8]; 2], layers: [&Layer; 2], ze: &[u32]) -> Vec<[u32; 3]> {
     let table = case_table();
     let mut out = Vec::new();
+    let (r0, r1) = (j * n, (j + 1) * n);
+    // Corner bits of the samples in column i (dx = 0: corners 0, 2, 4, 6); column i + 1 holds the
+    // dx = 1 corners (1, 3, 5, 7), the same pattern shifted by one bit.
+    let column = |i: usize| s[0][r0 + i] | (s[0][r1 + i] << 2) | (s[1][r0 + i] << 4) | (s[1][r1 + i] << 6);
+    let mut left = column(0);
     for i in 0..n - 1 {
-        let mut case = 0u8;
-        for c in 0..8u8 {
-            let [dx, dy, dz] = corner_offset(c);
-            if v[dz][(j + dy) * n + i + dx] < 0.0 {
-                case |= 1 << c;
-            }
-        }
+        let right = column(i + 1);
+        let case = left | (right << 1);
+        left = right;
         if case == 0 || case == 255 {
             continue;
         }
