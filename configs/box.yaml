@@ -1,4 +1,4 @@
-# Sphere tracing a unit sphere: `nsr --config-name torus` writes images/part_1.gif.
+# Sphere tracing a box: `nsr --config-name box` writes images/box.gif.
 seed: 1
 type: render
 
@@ -12,15 +12,18 @@ renderer:
   far: 5.0
   max_iters: 64
 
+output:
+  name: box
+
 implicit_function:
   type: sdf_surface
   sdf:
-    type: sphere
+    type: box
     center:
       val: [0.0, 0.0, 0.0]
       opt: false
-    radius:
-      val: 1.0
+    side_lengths:
+      val: [1.75, 1.75, 1.75]
       opt: false
   feature:
     rainbow: true

@@ -1,4 +1,5 @@
-# Sphere tracing a unit sphere: `nsr --config-name torus` writes images/part_1.gif.
+# A composed scene: the pyramid of 55 touching spheres (5x5 + 4x4 + 3x3 + 2x2 + 1), one colour per level,
+# through the BVH. `nsr --config-name composed` writes images/composed.gif.
 seed: 1
 type: render
 
@@ -11,18 +12,16 @@ renderer:
   near: 0.0
   far: 5.0
   max_iters: 64
+  shading: lambert
+
+output:
+  name: composed
 
 implicit_function:
   type: sdf_surface
   sdf:
-    type: sphere
-    center:
-      val: [0.0, 0.0, 0.0]
-      opt: false
-    radius:
-      val: 1.0
-      opt: false
+    type: pyramid
+    levels: 5
+    radius: 0.3
   feature:
-    rainbow: true
-    val: [1.0, 1.0, 1.0]
-    opt: false
+    rainbow: false

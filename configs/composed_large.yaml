@@ -1,4 +1,5 @@
-# Sphere tracing a unit sphere: `nsr --config-name torus` writes images/part_1.gif.
+# A large composed scene: 1000 primitives of every kind (random sizes, rotations, colours; seeded) behind the
+# BVH. `nsr --config-name composed_large` writes images/composed_large.gif.
 seed: 1
 type: render
 
@@ -11,18 +12,17 @@ renderer:
   near: 0.0
   far: 5.0
   max_iters: 64
+  shading: lambert
+
+output:
+  name: composed_large
 
 implicit_function:
   type: sdf_surface
   sdf:
-    type: sphere
-    center:
-      val: [0.0, 0.0, 0.0]
-      opt: false
-    radius:
-      val: 1.0
-      opt: false
+    type: random_mixed
+    count: 1000
+    seed: 0
+    extent: 1.5
   feature:
-    rainbow: true
-    val: [1.0, 1.0, 1.0]
-    opt: false
+    rainbow: false

@@ -13,6 +13,7 @@ const BUILT_IN: &[(&str, &str)] = &[
     ("box", include_str!("../configs/box.yaml")),
     ("composed", include_str!("../configs/composed.yaml")),
     ("composed_large", include_str!("../configs/composed_large.yaml")),
+    ("snowman", include_str!("../configs/snowman.yaml")),
 ];
 
 /// Reads config `name` (from `dir/name.yaml`, else the built-in copy) as a YAML tree with `overrides` applied.

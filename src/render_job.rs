@@ -1,11 +1,15 @@
 //! The `render` job: an analytic SDF from the config, traced from turntable cameras into PNG frames and a GIF.
 
 use anyhow::{Context, Result, bail};
+use nalgebra::UnitQuaternion;
 use nsr_render::camera::{UpAxis, surround};
 use nsr_render::output::{to_rgb8, write_gif, write_png};
 use nsr_render::shade::shade_into;
 use nsr_render::{Shading, TraceImage, TraceSettings, rainbow, trace_into};
-use nsr_sdf::primitives::{Sphere, Torus};
+use nsr_sdf::primitives::{
+    CappedCone, CappedCylinder, Capsule, Cuboid, Ellipsoid, Octahedron, Plane, RoundedBox, Sphere, Torus,
+};
+use nsr_sdf::scene::{Primitive, Scene, Shape};
 use nsr_sdf::{Sdf, Vec3};
 use serde::Deserialize;
 use std::path::Path;
@@ -166,14 +170,102 @@ impl Default for Feature {
 #[derive(Deserialize, Debug)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 enum SdfConfig {
-    Sphere { center: Param<[f32; 3]>, radius: Param<f32> },
-    Torus { center: Param<[f32; 3]>, radii: Param<[f32; 2]> },
+    Sphere {
+        center: Param<[f32; 3]>,
+        radius: Param<f32>,
+    },
+    Torus {
+        center: Param<[f32; 3]>,
+        radii: Param<[f32; 2]>,
+    },
+    Box {
+        center: Param<[f32; 3]>,
+        side_lengths: Param<[f32; 3]>,
+    },
+    /// The pyramid of touching spheres: `levels^2 + ... + 1` of them (55 for 5 levels).
+    Pyramid {
+        levels: usize,
+        radius: f32,
+    },
+    /// `count` random primitives of every kind, seeded, inside `[-extent, extent]^3`.
+    RandomMixed {
+        count: usize,
+        seed: u64,
+        extent: f32,
+    },
+    /// A list of shapes, each a primitive at the origin, then scaled, rotated and moved.
+    Scene {
+        shapes: Vec<ShapeConfig>,
+    },
 }
 
-/// The scene to trace, its albedo, and the centre the rainbow colours are measured from.
-struct Scene {
-    sdf: Box<dyn Sdf>,
-    center: Vec3,
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct ShapeConfig {
+    shape: PrimitiveConfig,
+    #[serde(default = "white")]
+    color: [f32; 3],
+    /// Rotation as XYZ Euler angles in degrees.
+    #[serde(default)]
+    rotation_deg: [f32; 3],
+    #[serde(default)]
+    translation: [f32; 3],
+    #[serde(default = "one")]
+    scale: f32,
+}
+
+fn white() -> [f32; 3] {
+    [1.0; 3]
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum PrimitiveConfig {
+    Sphere { radius: f32 },
+    Box { side_lengths: [f32; 3] },
+    RoundedBox { side_lengths: [f32; 3], radius: f32 },
+    Torus { radii: [f32; 2] },
+    CappedCylinder { radius: f32, height: f32 },
+    Capsule { a: [f32; 3], b: [f32; 3], radius: f32 },
+    Cone { height: f32, bottom_radius: f32, top_radius: f32 },
+    Octahedron { size: f32 },
+    Ellipsoid { radii: [f32; 3] },
+    Plane { normal: [f32; 3], offset: f32 },
+}
+
+impl PrimitiveConfig {
+    fn build(&self) -> nsr_sdf::Result<Primitive> {
+        let o = Vec3::zeros();
+        Ok(match *self {
+            PrimitiveConfig::Sphere { radius } => Sphere::try_new(o, radius)?.into(),
+            PrimitiveConfig::Box { side_lengths } => Cuboid::try_new(o, Vec3::from(side_lengths) * 0.5)?.into(),
+            PrimitiveConfig::RoundedBox { side_lengths, radius } => {
+                RoundedBox::try_new(o, Vec3::from(side_lengths) * 0.5, radius)?.into()
+            }
+            PrimitiveConfig::Torus { radii } => Torus::try_new(o, radii[0], radii[1])?.into(),
+            PrimitiveConfig::CappedCylinder { radius, height } => {
+                CappedCylinder::try_new(o, radius, 0.5 * height)?.into()
+            }
+            PrimitiveConfig::Capsule { a, b, radius } => Capsule::try_new(a.into(), b.into(), radius)?.into(),
+            PrimitiveConfig::Cone { height, bottom_radius, top_radius } => {
+                CappedCone::try_new(o, 0.5 * height, bottom_radius, top_radius)?.into()
+            }
+            PrimitiveConfig::Octahedron { size } => Octahedron::try_new(o, size)?.into(),
+            PrimitiveConfig::Ellipsoid { radii } => Ellipsoid::try_new(o, radii.into())?.into(),
+            PrimitiveConfig::Plane { normal, offset } => Plane::try_new(normal.into(), offset)?.into(),
+        })
+    }
+}
+
+/// What a config renders: one analytic shape coloured by a constant or the rainbow around its centre, or a
+/// scene of many shapes with a colour each.
+enum Model {
+    Single { sdf: Box<dyn Sdf>, center: Vec3 },
+    Composed(Scene),
 }
 
 fn finite_point(key: &str, v: [f32; 3]) -> Result<Vec3> {
@@ -184,21 +276,51 @@ fn positive(key: &str, v: f32) -> Result<f32> {
     if v.is_finite() && v > 0.0 { Ok(v) } else { bail!("key `{key}`: expected a finite number > 0, got {v}") }
 }
 
-fn build_scene(cfg: &SdfConfig) -> Result<Scene> {
+fn build_model(cfg: &SdfConfig) -> Result<Model> {
     const K: &str = "implicit_function.sdf";
-    Ok(match cfg {
+    let single = |sdf: Box<dyn Sdf>, center| Ok(Model::Single { sdf, center });
+    match cfg {
         SdfConfig::Sphere { center, radius } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             let r = positive(&format!("{K}.radius.val"), radius.val)?;
-            Scene { sdf: Box::new(Sphere::new(c, r)), center: c }
+            single(Box::new(Sphere::new(c, r)), c)
         }
         SdfConfig::Torus { center, radii } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             let major = positive(&format!("{K}.radii.val[0]"), radii.val[0])?;
             let minor = positive(&format!("{K}.radii.val[1]"), radii.val[1])?;
-            Scene { sdf: Box::new(Torus::new(c, major, minor)), center: c }
+            single(Box::new(Torus::new(c, major, minor)), c)
         }
-    })
+        SdfConfig::Box { center, side_lengths } => {
+            let c = finite_point(&format!("{K}.center.val"), center.val)?;
+            for (i, &s) in side_lengths.val.iter().enumerate() {
+                positive(&format!("{K}.side_lengths.val[{i}]"), s)?;
+            }
+            single(Box::new(Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5)), c)
+        }
+        SdfConfig::Pyramid { levels, radius } => {
+            Ok(Model::Composed(Scene::pyramid(*levels, *radius).with_context(|| format!("key `{K}`"))?))
+        }
+        SdfConfig::RandomMixed { count, seed, extent } => {
+            Ok(Model::Composed(Scene::random_mixed(*count, *seed, *extent).with_context(|| format!("key `{K}`"))?))
+        }
+        SdfConfig::Scene { shapes } => {
+            let mut items = Vec::with_capacity(shapes.len());
+            for (i, s) in shapes.iter().enumerate() {
+                let key = format!("{K}.shapes[{i}]");
+                let primitive = s.shape.build().with_context(|| format!("key `{key}.shape`"))?;
+                let [rx, ry, rz] = s.rotation_deg.map(f32::to_radians);
+                let rotation = UnitQuaternion::from_euler_angles(rx, ry, rz);
+                let shape = Shape::new(primitive)
+                    .try_scaled(s.scale)
+                    .with_context(|| format!("key `{key}.scale`"))?
+                    .rotated(rotation)
+                    .translated(finite_point(&format!("{key}.translation"), s.translation)?);
+                items.push((shape, s.color));
+            }
+            Ok(Model::Composed(Scene::new(items).with_context(|| format!("key `{K}.shapes`"))?))
+        }
+    }
 }
 
 fn settings(r: &Renderer) -> Result<TraceSettings> {
@@ -228,7 +350,7 @@ pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
         bail!("key `data.image_size`: expected two integers > 0, got [{w}, {h}]");
     }
     let settings = settings(&cfg.renderer)?;
-    let scene = build_scene(&cfg.implicit_function.sdf)?;
+    let model = build_model(&cfg.implicit_function.sdf)?;
     let up = match cfg.cameras.up {
         Up::Y => UpAxis::Y,
         Up::Z => UpAxis::Z,
@@ -239,8 +361,21 @@ pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
         surround(cfg.cameras.num_views, cfg.cameras.radius, cfg.cameras.focal, up, w, h).context("key `cameras`")?;
     let feature = &cfg.implicit_function.feature;
     let constant = Vec3::from(feature.val);
-    let rainbow_fn = rainbow(scene.center);
-    let albedo: &(dyn Fn(Vec3) -> Vec3 + Sync) = if feature.rainbow { &rainbow_fn } else { &move |_| constant };
+    let (sdf, center): (&dyn Sdf, Vec3) = match &model {
+        Model::Single { sdf, center } => (sdf.as_ref(), *center),
+        Model::Composed(scene) => (scene, scene.bounds().center()),
+    };
+    let rainbow_fn = rainbow(center);
+    let constant_fn = move |_| constant;
+    let per_shape = |p: Vec3| match &model {
+        Model::Composed(scene) => Vec3::from(scene.color(scene.nearest(p).1)),
+        Model::Single { .. } => constant,
+    };
+    let albedo: &(dyn Fn(Vec3) -> Vec3 + Sync) = match (&model, feature.rainbow) {
+        (_, true) => &rainbow_fn,
+        (Model::Composed(_), false) => &per_shape,
+        (Model::Single { .. }, false) => &constant_fn,
+    };
     let light = shading(cfg.renderer.shading);
 
     let start = Instant::now();
@@ -249,7 +384,7 @@ pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
     let mut images = Vec::with_capacity(cameras.len());
     let mut hits = 0usize;
     for cam in &cameras {
-        trace_into(&scene.sdf, cam, &settings, &mut frame);
+        trace_into(sdf, cam, &settings, &mut frame);
         shade_into(&frame, &light, albedo, Vec3::zeros(), &mut colors);
         hits += frame.hit_count();
         images.push(to_rgb8(&colors, w, h));

@@ -1,4 +1,31 @@
 //! Cameras, rays, sphere tracing over any distance field, shading, images and GIFs.
+//!
+//! The central types are [`Camera`] (pinhole cameras in the SPEC conventions: look-at, turntable and
+//! NeRF-synthetic poses), [`TraceSettings`] and [`TraceImage`] (what [`trace`] returns for every pixel), and
+//! [`Shading`] (how a traced frame becomes colours). The tracer sees a scene only through
+//! [`nsr_sdf::Sdf`], so analytic scenes and trained networks render through the same code.
+//!
+//! ```
+//! use nsr_render::{Camera, TraceSettings, trace};
+//! use nsr_sdf::{Vec3, primitives::Sphere};
+//! let camera = Camera::look_at(Vec3::new(0.0, -3.0, 0.0), Vec3::zeros(), Vec3::z(), 1.0, 24, 12).unwrap();
+//! let frame = trace(&Sphere::new(Vec3::zeros(), 1.0), &camera, &TraceSettings::default());
+//! let art: String = (0..12)
+//!     .map(|j| (0..24).map(|i| if frame.is_hit(i, j) { '#' } else { '.' }).collect::<String>() + "\n")
+//!     .collect();
+//! assert!(frame.is_hit(12, 6) && !frame.is_hit(0, 0));
+//! print!("{art}");
+//! ```
 #![warn(missing_docs)]
 
+pub mod camera;
+mod error;
 pub mod mesh;
+pub mod output;
+pub mod shade;
+pub mod tracer;
+
+pub use camera::{Camera, Ray};
+pub use error::{Error, Result};
+pub use shade::{Shading, rainbow, shade};
+pub use tracer::{TraceImage, TraceSettings, trace, trace_into};

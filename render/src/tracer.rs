@@ -1,7 +1,7 @@
 //! Sphere tracing over any [`Sdf`], in packets of rays that march together.
 //!
-//! Each thread takes a band of image rows. Rays are grouped 16 to a packet (16 neighbouring pixels of a row,
-//! one AVX-512 register per quantity); a ray that misses the field's bounds never marches, a packet whose rays
+//! Each thread takes a band of image rows. Rays are grouped 16 to a packet (a 4x4 block of pixels, one AVX-512
+//! register per quantity); only pixels inside the screen rectangle of the field's bounds are traced at all; a ray that misses the field's bounds never marches, a packet whose rays
 //! have all finished leaves the active list, and every iteration evaluates the field once for all active
 //! packets of the band in one [`Sdf::distance_batch`] call, so analytic and neural fields alike see large batches.
 //!
@@ -20,6 +20,9 @@ use std::cell::RefCell;
 
 /// Rays per packet: one 512-bit register of f32.
 const LANES: usize = 16;
+/// A packet is a `BLOCK x BLOCK` square of pixels: compact blocks straddle fewer silhouette edges than strips,
+/// and a packet marches as long as its slowest ray.
+const BLOCK: usize = 4;
 
 const MARCH: u32 = 0;
 const BISECT: u32 = 1;
@@ -138,7 +141,9 @@ pub fn trace_into<S: Sdf + ?Sized>(sdf: &S, camera: &Camera, settings: &TraceSet
     let by_balance = h.div_ceil(4 * rayon::current_num_threads()).max(1);
     let rows = by_batch.min(by_balance);
     let bounds = sdf.bounds().padded(10.0 * settings.eps);
-    let job = Job { camera: *camera, settings: *settings, bounds, inv_lipschitz: 1.0 / sdf.lipschitz().max(1e-12) };
+    let rect = screen_rect(camera, &bounds);
+    let job =
+        Job { camera: *camera, settings: *settings, bounds, rect, inv_lipschitz: 1.0 / sdf.lipschitz().max(1e-12) };
 
     image
         .t
@@ -166,7 +171,42 @@ struct Job {
     camera: Camera,
     settings: TraceSettings,
     bounds: Aabb,
+    /// Pixels whose rays can meet `bounds`: columns `rect.0 .. rect.1`, rows `rect.2 .. rect.3`.
+    rect: (usize, usize, usize, usize),
     inv_lipschitz: f32,
+}
+
+/// The pixel rectangle `(col_begin, col_end, row_begin, row_end)` outside which no ray can meet `bounds`: the
+/// projection of the box's corners, padded by a pixel. The whole image when a corner is behind the camera (or the
+/// box is infinite), where the projection does not bound the box.
+fn screen_rect(cam: &Camera, bounds: &Aabb) -> (usize, usize, usize, usize) {
+    let (w, h) = (cam.width, cam.height);
+    let whole = (0, w, 0, h);
+    if bounds.is_empty() {
+        return (0, 0, 0, 0);
+    }
+    if !bounds.is_finite() {
+        return whole;
+    }
+    // Pixel coordinates (u, v) of a point q solve q - eye = lambda (corner + u du + v dv), lambda > 0 in front.
+    let m = nalgebra::Matrix3::from_columns(&[cam.du, cam.dv, cam.corner]).cast::<f64>();
+    let Some(inv) = m.try_inverse() else { return whole };
+    let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for k in 0..8 {
+        let pick = |axis: usize| if k >> axis & 1 == 0 { bounds.min[axis] } else { bounds.max[axis] };
+        let q = Vec3::new(pick(0), pick(1), pick(2)) - cam.eye;
+        let c = inv * q.cast::<f64>();
+        if !(c.z > 1e-9) {
+            return whole;
+        }
+        let (u, v) = (c.x / c.z, c.y / c.z);
+        (u0, u1, v0, v1) = (u0.min(u), u1.max(u), v0.min(v), v1.max(v));
+    }
+    // Pixel i's centre is at u = i + 0.5; pad by one pixel for rounding.
+    let lo = |x: f64, n: usize| ((x - 1.5).floor().max(0.0) as usize).min(n);
+    let hi = |x: f64, n: usize| ((x + 1.5).ceil().max(0.0) as usize).min(n);
+    let rect = (lo(u0, w), hi(u1, w), lo(v0, h), hi(v1, h));
+    if rect.0 >= rect.1 || rect.2 >= rect.3 { (0, 0, 0, 0) } else { rect }
 }
 
 /// The state of 16 rays, one array per quantity so each update is a few vector instructions.
@@ -218,13 +258,24 @@ impl Job {
     fn trace_band<S: Sdf + ?Sized>(&self, sdf: &S, row0: usize, out: Band<'_>, s: &mut Scratch) {
         let w = self.camera.width;
         let rows = out.t.len() / w;
-        let per_row = w.div_ceil(LANES);
-        s.packets.resize(rows * per_row, Packet::default());
+        out.t.fill(f32::INFINITY);
+        out.normal.fill(Vec3::zeros());
+        out.iterations.fill(0);
+        // Only the rows and columns of the screen rectangle of the bounds are traced.
+        let (c0, c1, r0, r1) = self.rect;
+        let (r0, r1) = (r0.clamp(row0, row0 + rows), r1.clamp(row0, row0 + rows));
+        if r0 >= r1 || c0 >= c1 {
+            return;
+        }
+        let per_row = (c1 - c0).div_ceil(BLOCK);
+        let block_rows = (r1 - r0).div_ceil(BLOCK);
+        s.packets.resize(block_rows * per_row, Packet::default());
         s.active.clear();
-        for r in 0..rows {
-            for c in 0..per_row {
-                let k = r * per_row + c;
-                if init_packet(&mut s.packets[k], &self.camera, &self.bounds, &self.settings, c * LANES, row0 + r) {
+        for br in 0..block_rows {
+            for bc in 0..per_row {
+                let k = br * per_row + bc;
+                let corner = (c0 + bc * BLOCK, r0 + br * BLOCK);
+                if init_packet(&mut s.packets[k], &self.camera, &self.bounds, &self.settings, corner, (c1, r1)) {
                     s.active.push(k as u32);
                 }
             }
@@ -252,11 +303,15 @@ impl Job {
         s.hit_pixel.clear();
         s.hit_dir.clear();
         let eye = self.camera.eye;
-        for r in 0..rows {
-            for c in 0..per_row {
-                let p = &s.packets[r * per_row + c];
-                for l in 0..LANES.min(w - c * LANES) {
-                    let px = r * w + c * LANES + l;
+        for (k, p) in s.packets.iter().enumerate() {
+            if p.iters == [0; LANES] {
+                continue; // never marched: the background written above stands
+            }
+            let (col0, r) = (c0 + (k % per_row) * BLOCK, r0 + (k / per_row) * BLOCK);
+            for l in 0..LANES {
+                let (col, row) = (col0 + l % BLOCK, r + l / BLOCK);
+                if col < c1 && row < r1 {
+                    let px = (row - row0) * w + col;
                     // A ray still bisecting when the budget ran out has a known crossing: its bracket's near end.
                     let (t, dist) = match p.state[l] {
                         HIT => (p.t[l], p.last[l]),
@@ -265,7 +320,6 @@ impl Job {
                     };
                     out.t[px] = t;
                     out.iterations[px] = p.iters[l] as u16;
-                    out.normal[px] = Vec3::zeros();
                     if t.is_finite() {
                         let dir = Vec3::new(p.dx[l], p.dy[l], p.dz[l]);
                         let q = eye + dir * t;
@@ -333,16 +387,28 @@ impl Job {
     }
 }
 
-/// Sets up the rays of pixels `col0 .. col0 + 16` of row `row`: unit directions and the interval where each
-/// is inside the bounds and `[near, far]`. Returns whether any ray has something to march through.
+/// Sets up the rays of the 4x4 block of pixels whose top-left pixel is `(col0, row0)`: unit directions and the
+/// interval where each is inside the bounds and `[near, far]`. Pixels at or past `(col_end, row_end)` are marked
+/// missed. Returns whether any ray has something to march through.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
-fn init_packet(p: &mut Packet, cam: &Camera, bounds: &Aabb, set: &TraceSettings, col0: usize, row: usize) -> bool {
+fn init_packet(
+    p: &mut Packet,
+    cam: &Camera,
+    bounds: &Aabb,
+    set: &TraceSettings,
+    (col0, row0): (usize, usize),
+    (col_end, row_end): (usize, usize),
+) -> bool {
     let (o, lo, hi) = (cam.eye, bounds.min, bounds.max);
-    let base = cam.corner + cam.dv * (row as f32 + 0.5);
     let mut any = false;
     for l in 0..LANES {
-        let u = (col0 + l) as f32 + 0.5;
-        let (x, y, z) = (base.x + u * cam.du.x, base.y + u * cam.du.y, base.z + u * cam.du.z);
+        let (col, row) = (col0 + l % BLOCK, row0 + l / BLOCK);
+        let (u, v) = (col as f32 + 0.5, row as f32 + 0.5);
+        let (x, y, z) = (
+            cam.corner.x + u * cam.du.x + v * cam.dv.x,
+            cam.corner.y + u * cam.du.y + v * cam.dv.y,
+            cam.corner.z + u * cam.du.z + v * cam.dv.z,
+        );
         let inv_len = 1.0 / (x * x + y * y + z * z).sqrt();
         let d = [x * inv_len, y * inv_len, z * inv_len];
         let mut t0 = set.near;
@@ -355,7 +421,7 @@ fn init_packet(p: &mut Packet, cam: &Camera, bounds: &Aabb, set: &TraceSettings,
             t0 = t0.max(ta.min(tb));
             t1 = t1.min(ta.max(tb));
         }
-        let live = t0 <= t1 && col0 + l < cam.width;
+        let live = t0 <= t1 && col < col_end && row < row_end;
         any |= live;
         p.dx[l] = d[0];
         p.dy[l] = d[1];
@@ -375,9 +441,9 @@ fn init_packet(p: &mut Packet, cam: &Camera, bounds: &Aabb, set: &TraceSettings,
 /// Writes the current sample point of every ray of the active packets, packet by packet, into `x, y, z`.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
 fn gather_positions(packets: &[Packet], active: &[u32], eye: [f32; 3], x: &mut [f32], y: &mut [f32], z: &mut [f32]) {
-    for (k, &pi) in active.iter().enumerate() {
+    let chunks = x.chunks_exact_mut(LANES).zip(y.chunks_exact_mut(LANES)).zip(z.chunks_exact_mut(LANES));
+    for (&pi, ((x, y), z)) in active.iter().zip(chunks) {
         let p = &packets[pi as usize];
-        let (x, y, z) = (&mut x[k * LANES..][..LANES], &mut y[k * LANES..][..LANES], &mut z[k * LANES..][..LANES]);
         for l in 0..LANES {
             x[l] = eye[0] + p.t[l] * p.dx[l];
             y[l] = eye[1] + p.t[l] * p.dy[l];
@@ -390,9 +456,8 @@ fn gather_positions(packets: &[Packet], active: &[u32], eye: [f32; 3], x: &mut [
 /// distance at each ray's current point. Written as selects so it compiles to vector blends, not branches.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
 fn advance(packets: &mut [Packet], active: &[u32], dist: &[f32], eps: f32, inv_lipschitz: f32) {
-    for (k, &pi) in active.iter().enumerate() {
+    for (&pi, dist) in active.iter().zip(dist.chunks_exact(LANES)) {
         let p = &mut packets[pi as usize];
-        let dist = &dist[k * LANES..][..LANES];
         for l in 0..LANES {
             let raw = dist[l];
             let state = p.state[l];
