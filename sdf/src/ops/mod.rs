@@ -1,5 +1,13 @@
 //! Operations that combine or move fields, generic over any [`crate::Sdf`] (including
 //! `Box<dyn Sdf>`), each propagating bounds and the Lipschitz bound. [`SdfExt`] chains them.
+//!
+//! | operation | field | Lipschitz | bounds |
+//! |---|---|---|---|
+//! | [`Union`] `min(a, b)` | exact outside for exact operands, bound inside | `max(L_a, L_b)` | union |
+//! | [`Intersection`] `max(a, b)` | bound | `max(L_a, L_b)` | intersection |
+//! | [`Difference`] `max(a, -b)` | bound | `max(L_a, L_b)` | those of `a` |
+//! | [`SmoothUnion`] (polynomial, width k) | bound, `min - k/4 <= d <= min` | `max(L_a, L_b)` | operands' at level `k/4` |
+//! | [`Translate`], [`Rotate`], [`Scale`] `s f(p / s)` | as exact as the operand | `L` | moved / rotated corners / scaled |
 
 mod difference;
 mod ext;
