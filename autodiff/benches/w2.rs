@@ -11,6 +11,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ndarray::Array2;
+use nsr_autodiff::fused::{self, Dense};
 use nsr_autodiff::optim::Adam;
 use nsr_autodiff::{ParamSet, Tape, Var, concat, grad};
 use std::hint::black_box;
@@ -60,10 +61,7 @@ fn encode(x: &Var<f32>) -> Var<f32> {
 fn mlp(x: &Var<f32>, w: &[Var<f32>]) -> Var<f32> {
     let mut h = encode(x);
     for l in 0..=LAYERS {
-        h = h.matmul(&w[2 * l]).add(&w[2 * l + 1]);
-        if l < LAYERS {
-            h = h.relu();
-        }
+        h = h.linear(&w[2 * l], &w[2 * l + 1], l < LAYERS);
     }
     h
 }
@@ -103,7 +101,23 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("mlp");
     group.sample_size(10);
     group.throughput(Throughput::Elements(n as u64));
+    let mut out = Array2::<f32>::zeros((n, 1));
     group.bench_function("forward_131072", |b| {
+        b.iter(|| {
+            let tape = Tape::<f32>::new();
+            let enc = tape.no_grad(|| encode(&tape.constant(x.clone())));
+            let layers: Vec<Dense> = (0..=LAYERS)
+                .map(|l| Dense {
+                    weight: ps.at(2 * l).value().view(),
+                    bias: ps.at(2 * l + 1).value().as_slice().unwrap(),
+                    relu: l < LAYERS,
+                })
+                .collect();
+            fused::forward(enc.value().view(), &layers, out.view_mut());
+            black_box(out[[0, 0]])
+        })
+    });
+    group.bench_function("forward_131072_tape", |b| {
         b.iter(|| {
             let tape = Tape::new();
             let w = ps.leaves(&tape);

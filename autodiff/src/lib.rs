@@ -29,6 +29,7 @@
 mod backward;
 mod error;
 pub mod ftz;
+pub mod fused;
 pub mod gemm;
 pub mod ops;
 pub mod optim;

@@ -1,6 +1,6 @@
 //! The scalar types a tape can carry: `f32` for work, `f64` for gradient checks.
 
-use ndarray::{ArrayView2, ArrayViewMut2, LinalgScalar, ScalarOperand};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, LinalgScalar, ScalarOperand};
 use std::fmt::{Debug, Display};
 
 /// A floating-point element type. Only `f32` and `f64` implement it; the methods are the
@@ -42,10 +42,29 @@ pub trait Real:
         relu: bool,
         c: ArrayViewMut2<'_, Self>,
     );
+    /// A fresh `A B` (then `+ bias`, ReLU), skipping the zero fill when the kernel overwrites.
+    fn product(a: ArrayView2<'_, Self>, b: ArrayView2<'_, Self>, bias: Option<&[Self]>, relu: bool) -> Array2<Self> {
+        let mut c = Array2::zeros((a.nrows(), b.ncols()));
+        match bias {
+            Some(bias) => Self::gemm_bias_act(a, b, bias, relu, c.view_mut()),
+            None => Self::gemm(Self::one(), a, b, Self::zero(), c.view_mut()),
+        }
+        c
+    }
 }
 
 macro_rules! impl_real {
+    ($t:ty, $gemm:path, $gemm_bias:path, $product:path) => {
+        impl_real!(@impl $t, $gemm, $gemm_bias, {
+            fn product(a: ArrayView2<'_, Self>, b: ArrayView2<'_, Self>, bias: Option<&[Self]>, relu: bool) -> Array2<Self> {
+                $product(a, b, bias, relu)
+            }
+        });
+    };
     ($t:ty, $gemm:path, $gemm_bias:path) => {
+        impl_real!(@impl $t, $gemm, $gemm_bias, {});
+    };
+    (@impl $t:ty, $gemm:path, $gemm_bias:path, { $($extra:tt)* }) => {
         impl Real for $t {
             #[inline(always)]
             fn from_f64(v: f64) -> Self {
@@ -113,9 +132,10 @@ macro_rules! impl_real {
             ) {
                 $gemm_bias(a, b, bias, relu, c)
             }
+            $($extra)*
         }
     };
 }
 
-impl_real!(f32, crate::gemm::sgemm, crate::gemm::sgemm_bias_act);
+impl_real!(f32, crate::gemm::sgemm, crate::gemm::sgemm_bias_act, crate::gemm::sproduct);
 impl_real!(f64, crate::gemm::dgemm, crate::gemm::gemm_bias_act_portable::<f64>);

@@ -7,7 +7,7 @@
 #[cfg(target_arch = "x86_64")]
 pub mod avx512;
 
-use ndarray::{ArrayView2, ArrayViewMut2, linalg::general_mat_mul};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, linalg::general_mat_mul};
 use std::sync::OnceLock;
 
 /// Which kernel `f32` matrix multiplies use.
@@ -66,6 +66,32 @@ pub fn sgemm_bias_act(
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 => avx512::sgemm_ex(1.0, a, b, 0.0, c, avx512::Epilogue { bias: Some(bias), relu }, true),
         _ => gemm_bias_act_portable(a, b, bias, relu, c),
+    }
+}
+
+/// A fresh `act(A B + bias)` in `f32`; the AVX-512 kernel writes every element, so the
+/// output is never zero-filled first (a 2 MiB memset per layer otherwise).
+pub fn sproduct(a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, bias: Option<&[f32]>, relu: bool) -> Array2<f32> {
+    let (m, n) = (a.nrows(), b.ncols());
+    match kernel() {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 if a.ncols() == b.nrows() && a.ncols() > 0 => {
+            let mut c = Array2::<f32>::uninit((m, n));
+            // SAFETY: MaybeUninit<f32> has f32's layout; with beta = 0, k > 0 and a row-major C
+            // the kernel stores every element of C and never reads it.
+            let view = unsafe { ArrayViewMut2::from_shape_ptr((m, n), c.as_mut_ptr() as *mut f32) };
+            avx512::sgemm_ex(1.0, a, b, 0.0, view, avx512::Epilogue { bias, relu }, true);
+            // SAFETY: fully written above.
+            unsafe { c.assume_init() }
+        }
+        _ => {
+            let mut c = Array2::zeros((m, n));
+            match bias {
+                Some(bias) => gemm_bias_act_portable(a, b, bias, relu, c.view_mut()),
+                None => sgemm_portable(1.0, a, b, 0.0, c.view_mut()),
+            }
+            c
+        }
     }
 }
 

@@ -1,5 +1,4 @@
 use crate::{Real, Var};
-use ndarray::Array2;
 
 impl<T: Real> Var<T> {
     /// A dense layer `y = act(x W + b)` with `b` a `1 x n` row and act ReLU (if `relu`) or the
@@ -14,14 +13,9 @@ impl<T: Real> Var<T> {
         assert_eq!(k, k2, "linear: x is {:?} but W is {:?}", self.shape(), w.shape());
         assert_eq!(b.shape(), (1, n), "linear: bias must be 1 x {n}");
         let bias = b.value.as_standard_layout();
-        let mut value = Array2::zeros((m, n));
-        T::gemm_bias_act(
-            self.value.view(),
-            w.value.view(),
-            bias.as_slice().expect("standard layout"),
-            relu,
-            value.view_mut(),
-        );
+        let value =
+            T::product(self.value.view(), w.value.view(), Some(bias.as_slice().expect("standard layout")), relu);
+        debug_assert_eq!(value.dim(), (m, n));
         Var::from_op(&[self, w, b], value, move |ctx| {
             let g = ctx.grad();
             let gz = if relu { g.relu_grad(&ctx.output()) } else { g };

@@ -1,5 +1,4 @@
 use crate::{Real, Var};
-use ndarray::Array2;
 
 impl<T: Real> Var<T> {
     /// Matrix product `C = A B` (`m x k` times `k x n`).
@@ -19,8 +18,7 @@ impl<T: Real> Var<T> {
         let a = if ta { self.value.t() } else { self.value.view() };
         let b = if tb { other.value.t() } else { other.value.view() };
         assert_eq!(a.ncols(), b.nrows(), "matmul of {:?} and {:?}", a.dim(), b.dim());
-        let mut value = Array2::zeros((a.nrows(), b.ncols()));
-        T::gemm(T::one(), a, b, T::zero(), value.view_mut());
+        let value = T::product(a, b, None, false);
         Var::from_op(&[self, other], value, move |ctx| {
             let g = ctx.grad();
             let (a, b) = (ctx.input(0), ctx.input(1));

@@ -18,13 +18,12 @@ impl<T: Real> Var<T> {
             (shape.0 == from.0 || shape.0 == 1) && (shape.1 == from.1 || shape.1 == 1),
             "cannot sum {from:?} to {shape:?}"
         );
-        let mut v: Array2<T> = (*self.value).clone();
-        if shape.0 != from.0 {
-            v = v.sum_axis(Axis(0)).insert_axis(Axis(0));
-        }
-        if shape.1 != from.1 {
-            v = v.sum_axis(Axis(1)).insert_axis(Axis(1));
-        }
+        let x = &*self.value;
+        let v: Array2<T> = match (shape.0 != from.0, shape.1 != from.1) {
+            (true, false) => x.sum_axis(Axis(0)).insert_axis(Axis(0)),
+            (false, true) => x.sum_axis(Axis(1)).insert_axis(Axis(1)),
+            _ => Array2::from_elem((1, 1), x.sum()),
+        };
         Var::from_op(&[self], v, move |ctx| vec![Some(ctx.grad().broadcast_to(from))])
     }
 
