@@ -47,6 +47,26 @@ proptest! {
             // Far away, up to and past where squared coordinates overflow f32.
             assert_same(&scene, point_in(&mut r, &b) * scale)?;
         }
+        // The packet batch path: clusters of nearby points (as neighbouring rays give), points
+        // inside shapes and far ones, in one batch whose length is not a multiple of the packet.
+        let mut pts = Vec::new();
+        for k in 0..45 {
+            let centre = if k % 3 == 0 { scene.shapes()[k % scene.len()].translation() } else { point_in(&mut r, &b) };
+            for _ in 0..8 {
+                pts.push(centre + Vec3::new(r.random::<f32>(), r.random::<f32>(), r.random::<f32>()) * 0.02 * extent);
+            }
+        }
+        pts.push(point_in(&mut r, &b) * 1e19);
+        pts.push(Vec3::new(f32::NAN, 0.0, 0.0));
+        pts.push(point_in(&mut r, &b));
+        let (x, y, z): (Vec<f32>, Vec<f32>, Vec<f32>) =
+            (pts.iter().map(|p| p.x).collect(), pts.iter().map(|p| p.y).collect(), pts.iter().map(|p| p.z).collect());
+        let mut out = vec![0.0; pts.len()];
+        scene.distance_batch(nsr_sdf::Points::new(&x, &y, &z), &mut out);
+        for (p, d) in pts.iter().zip(&out) {
+            let want = scene.distance_brute(*p);
+            prop_assert!(d.to_bits() == want.to_bits() || (d.is_nan() && want.is_nan()), "batch {} != brute {} at {:?}", d, want, p);
+        }
     }
 }
 

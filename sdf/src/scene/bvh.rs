@@ -2,6 +2,7 @@
 //! heuristic and queried nearest-first with a fixed-size stack.
 
 use super::Shape;
+use super::shape::LANES;
 use crate::kernel::Kernel;
 use crate::{Aabb, Vec3};
 
@@ -192,6 +193,78 @@ impl Bvh {
                 let (nd, d) = stack[sp];
                 if visit(d, key(best + slack)) {
                     node = nd as usize;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// [`Bvh::nearest`]'s distance for a packet of points at once (no NaN coordinates): a node is
+    /// visited when any lane's box key can beat that lane's best, and each leaf shape is
+    /// evaluated for all lanes in one vectorised loop. Every lane still gets the exact minimum
+    /// (a node is skipped only when it can improve no lane). Pays off when the points are
+    /// coherent, as a tile of neighbouring rays is; `best` holds the lanes' starting values.
+    #[inline(always)]
+    pub(crate) fn nearest_packet(&self, x: &[f32; LANES], y: &[f32; LANES], z: &[f32; LANES], best: &mut [f32; LANES]) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut slack = [0.0f32; LANES];
+        for l in 0..LANES {
+            slack[l] = SLACK * (x[l].abs() + y[l].abs() + z[l].abs() + self.magnitude);
+        }
+        let visit_any = |b: &Aabb, best: &[f32; LANES]| {
+            let mut hit = false;
+            let mut near = f32::INFINITY;
+            for l in 0..LANES {
+                let k = box_key(b, Vec3::new(x[l], y[l], z[l]));
+                hit |= visit(k, key(best[l] + slack[l]));
+                near = near.min(k);
+            }
+            (hit, near)
+        };
+        let mut stack = [0u32; STACK];
+        let mut sp = 0usize;
+        let mut node = 0usize;
+        if !visit_any(&self.nodes[0].bounds, best).0 {
+            return;
+        }
+        let mut d = [0.0f32; LANES];
+        loop {
+            let n = &self.nodes[node];
+            if n.count > 0 {
+                let first = n.index as usize;
+                for shape in &self.shapes[first..first + n.count as usize] {
+                    shape.eval_lanes(x, y, z, &mut d);
+                    for l in 0..LANES {
+                        // `<` as in the scalar path, so the same value wins.
+                        if d[l] < best[l] {
+                            best[l] = d[l];
+                        }
+                    }
+                }
+            } else {
+                let (l, r) = (node + 1, n.index as usize);
+                let ((hl, kl), (hr, kr)) =
+                    (visit_any(&self.nodes[l].bounds, best), visit_any(&self.nodes[r].bounds, best));
+                let (near, far, hn, hf) = if kl <= kr { (l, r, hl, hr) } else { (r, l, hr, hl) };
+                if hf {
+                    stack[sp] = far as u32;
+                    sp += 1;
+                }
+                if hn {
+                    node = near;
+                    continue;
+                }
+            }
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                let nd = stack[sp] as usize;
+                if visit_any(&self.nodes[nd].bounds, best).0 {
+                    node = nd;
                     break;
                 }
             }

@@ -1,3 +1,4 @@
+use super::shape::LANES;
 use super::{Bvh, Shape};
 use crate::kernel::{CHUNK, Kernel};
 use crate::{Aabb, Error, Points, Result, Sdf, Vec3};
@@ -129,12 +130,38 @@ impl Scene {
     }
 }
 
-/// One BVH query per point, compiled for each SIMD level so the primitives' arithmetic uses it.
+/// BVH queries for packets of [`LANES`] consecutive points (a packet holding NaN, and the
+/// remainder, go one point at a time), compiled for each SIMD level so the lane loops vectorise.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
 fn scene_batch(scene: &Scene, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) {
     let n = out.len();
     let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
-    for i in 0..n {
+    let packets = n / LANES;
+    for k in 0..packets {
+        let r = k * LANES..(k + 1) * LANES;
+        let px: &[f32; LANES] = x[r.clone()].try_into().unwrap();
+        let py: &[f32; LANES] = y[r.clone()].try_into().unwrap();
+        let pz: &[f32; LANES] = z[r.clone()].try_into().unwrap();
+        if px.iter().chain(py).chain(pz).any(|v| v.is_nan()) {
+            for i in r {
+                out[i] = scene.nearest(Vec3::new(x[i], y[i], z[i])).0;
+            }
+            continue;
+        }
+        let mut best = [f32::INFINITY; LANES];
+        for &u in &scene.unbounded {
+            let mut d = [0.0f32; LANES];
+            scene.shapes[u as usize].eval_lanes(px, py, pz, &mut d);
+            for l in 0..LANES {
+                if d[l] < best[l] {
+                    best[l] = d[l];
+                }
+            }
+        }
+        scene.bvh.nearest_packet(px, py, pz, &mut best);
+        out[r].copy_from_slice(&best);
+    }
+    for i in packets * LANES..n {
         out[i] = scene.nearest(Vec3::new(x[i], y[i], z[i])).0;
     }
 }

@@ -132,6 +132,30 @@ impl Shape {
     }
 }
 
+/// Points per packet in the scene's batch traversal.
+pub(crate) const LANES: usize = 8;
+
+impl Shape {
+    /// Distances at a packet of points, the primitive kind resolved once outside the lane loop
+    /// so the loop vectorises where this is inlined into a SIMD clone.
+    #[inline(always)]
+    pub(crate) fn eval_lanes(&self, x: &[f32; LANES], y: &[f32; LANES], z: &[f32; LANES], out: &mut [f32; LANES]) {
+        macro_rules! run {
+            ($($v:ident),*) => {
+                match &self.primitive {
+                    $(Primitive::$v(p) => {
+                        let k = Placed { translation: self.translation, to_local: self.to_local, scale: self.scale, primitive: p };
+                        for l in 0..LANES {
+                            out[l] = k.eval(x[l], y[l], z[l]);
+                        }
+                    })*
+                }
+            };
+        }
+        run!(Sphere, Cuboid, RoundedBox, Torus, CappedCylinder, Capsule, CappedCone, Octahedron, Ellipsoid, Plane)
+    }
+}
+
 impl Kernel for Shape {
     #[inline(always)]
     fn eval(&self, x: f32, y: f32, z: f32) -> f32 {
