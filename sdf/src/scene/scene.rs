@@ -20,7 +20,15 @@ pub struct Scene {
     bvh: Bvh,
     bounds: Aabb,
     lipschitz: f32,
+    /// Largest per-axis spread of a packet of points that is traversed as one: [`PACKET_SPREAD`]
+    /// of the bounded shapes' box diagonal.
+    packet_spread: f32,
 }
+
+/// Share of the scene's size below which a packet's points count as coherent. A heuristic: at
+/// 0.02 apart in a scene of size 3 the packet path ran about 2x faster per point than single
+/// queries, while random points in packets ran about 6x slower (`benches/scene_query.rs`).
+const PACKET_SPREAD: f32 = 1.0 / 32.0;
 
 impl Scene {
     /// A scene from shapes and their colours; errors on an empty list or a colour channel
@@ -40,7 +48,9 @@ impl Scene {
         let bvh = Bvh::build(&shapes, &bounded);
         let bounds = shapes.iter().fold(Aabb::empty(), |b, s| b.union(&s.bounds()));
         let lipschitz = shapes.iter().map(|s| s.lipschitz()).fold(0.0, f32::max);
-        Ok(Self { shapes, colors, unbounded, bvh, bounds, lipschitz })
+        let finite = bounded.iter().fold(Aabb::empty(), |b, &i| b.union(&shapes[i as usize].bounds()));
+        let packet_spread = if finite.is_empty() { 0.0 } else { PACKET_SPREAD * (finite.max - finite.min).norm() };
+        Ok(Self { shapes, colors, unbounded, bvh, bounds, lipschitz, packet_spread })
     }
 
     /// Number of shapes.
@@ -130,8 +140,9 @@ impl Scene {
     }
 }
 
-/// BVH queries for packets of [`LANES`] consecutive points (a packet holding NaN, and the
-/// remainder, go one point at a time), compiled for each SIMD level so the lane loops vectorise.
+/// BVH queries for packets of [`LANES`] consecutive points that lie close together (other
+/// packets, those holding NaN, and the remainder go one point at a time), compiled for each SIMD
+/// level so the lane loops vectorise.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
 fn scene_batch(scene: &Scene, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) {
     let n = out.len();
@@ -142,7 +153,14 @@ fn scene_batch(scene: &Scene, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) 
         let px: &[f32; LANES] = x[r.clone()].try_into().unwrap();
         let py: &[f32; LANES] = y[r.clone()].try_into().unwrap();
         let pz: &[f32; LANES] = z[r.clone()].try_into().unwrap();
-        if px.iter().chain(py).chain(pz).any(|v| v.is_nan()) {
+        // A packet pays off only when its points are close together (their traversals then visit
+        // nearly the same nodes); spread-out or NaN packets go one point at a time.
+        let spread = |v: &[f32; LANES]| {
+            v.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)) - v.iter().fold(f32::INFINITY, |a, &b| a.min(b))
+        };
+        let has_nan = px.iter().chain(py).chain(pz).any(|v| v.is_nan());
+        let coherent = !has_nan && spread(px).max(spread(py)).max(spread(pz)) <= scene.packet_spread;
+        if !coherent {
             for i in r {
                 out[i] = scene.nearest(Vec3::new(x[i], y[i], z[i])).0;
             }
