@@ -1,0 +1,79 @@
+//! The `nsr` binary end to end: a real render from a built-in config, and every kind of bad input giving a
+//! one-line error that names the key, exit code 2 and no panic.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn nsr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nsr")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("nsr-cli-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    dir
+}
+
+/// Asserts a clean failure: exit code 2, one line on stderr containing every `needle`, no panic.
+fn fails_with(args: &[&str], needles: &[&str]) {
+    let out = nsr(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "args {args:?}: expected one line, got {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "args {args:?}: `{n}` missing from {err}");
+    }
+}
+
+#[test]
+fn torus_config_writes_gif_and_frames() {
+    let out_dir = scratch("torus");
+    let out = nsr(&["--config-name", "torus", "--out", out_dir.to_str().unwrap(), "data.image_size=[64,48]"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let gif = image::open(out_dir.join("part_1.gif")).unwrap();
+    assert_eq!((gif.width(), gif.height()), (64, 48));
+    let frames = std::fs::read_dir(out_dir.join("part_1")).unwrap().count();
+    assert_eq!(frames, 20);
+    // Frame 0 of the SPEC turntable shows the torus in the middle, rainbow-coloured, on black.
+    let f0 = image::open(out_dir.join("part_1/frame_000.png")).unwrap().into_rgb8();
+    assert_eq!(f0.get_pixel(0, 0).0, [0, 0, 0]);
+    let lit = f0.pixels().filter(|p| p.0 != [0, 0, 0]).count();
+    assert!(lit > 64 * 48 / 40 && lit < 64 * 48 / 5, "{lit} lit pixels");
+    std::fs::remove_dir_all(out_dir).ok();
+}
+
+#[test]
+fn composed_scene_renders() {
+    let out_dir = scratch("composed");
+    let out = nsr(&["--config-name", "composed", "--out", out_dir.to_str().unwrap(), "data.image_size=[32,32]"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out_dir.join("composed.gif").is_file());
+    std::fs::remove_dir_all(out_dir).ok();
+}
+
+#[test]
+fn bad_input_is_one_line_and_exit_code_2() {
+    fails_with(&["--config-name", "nope"], &["unknown config `nope`", "built-in"]);
+    fails_with(&["--config-name", "torus", "renderer.max_iter=3"], &["unknown key `renderer.max_iter`"]);
+    fails_with(&["--config-name", "torus", "renderer.max_iters=abc"], &["renderer.max_iters", "invalid type"]);
+    fails_with(&["--config-name", "torus", "renderer.max_iters=0"], &["renderer.max_iters", "1..=65535"]);
+    fails_with(&["--config-name", "torus", "renderer.near=6"], &["renderer.far", "renderer.near"]);
+    fails_with(&["--config-name", "torus", "implicit_function.sdf.radii.val=[1.0,-0.25]"], &["radii.val[1]", "> 0"]);
+    fails_with(&["--config-name", "sphere", "implicit_function.sdf.radius.val=-1"], &["radius.val", "> 0"]);
+    fails_with(&["--config-name", "torus", "data.image_size=[0,64]"], &["data.image_size"]);
+    fails_with(&["--config-name", "torus", "implicit_function.sdf.type=cube"], &["unknown variant `cube`"]);
+    fails_with(&["--config-name", "torus", "+renderer.extra=1"], &["renderer", "unknown field `extra`"]);
+    fails_with(&["--config-name", "torus", "cameras=5"], &["unknown key `cameras`"]);
+    fails_with(&["--config-name", "torus", "+cameras.focal=-2"], &["cameras.focal", "> 0"]);
+    fails_with(&["--config-name", "composed", "implicit_function.sdf.radius=0"], &["implicit_function.sdf", "radius"]);
+}
+
+#[test]
+fn malformed_config_file_is_reported_with_its_path() {
+    let dir = scratch("malformed");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("broken.yaml"), "type: render\ndata: [unclosed\n").unwrap();
+    fails_with(&["--config-dir", dir.to_str().unwrap(), "--config-name", "broken"], &["broken.yaml", "malformed YAML"]);
+    std::fs::remove_dir_all(dir).ok();
+}
