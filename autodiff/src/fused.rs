@@ -51,7 +51,6 @@ pub fn forward(x: ArrayView2<'_, f32>, layers: &[Dense<'_>], mut out: ArrayViewM
     let dst = SendPtr(out.as_mut_ptr());
     let chunks = m.div_ceil(CHUNK_ROWS);
     for_ranges(chunks, 1, |range| {
-        let dst = dst;
         BUFFERS.with(|b| {
             let (ping, pong) = &mut *b.borrow_mut();
             ping.resize(CHUNK_ROWS * widest, 0.0);
@@ -66,7 +65,7 @@ pub fn forward(x: ArrayView2<'_, f32>, layers: &[Dense<'_>], mut out: ArrayViewM
                     let w = l.weight.ncols();
                     if li + 1 == layers.len() {
                         // SAFETY: rows r0..r0+rows of the row-major output belong to this chunk only.
-                        let o = unsafe { ArrayViewMut2::from_shape_ptr((rows, n_out), dst.0.add(r0 * n_out)) };
+                        let o = unsafe { ArrayViewMut2::from_shape_ptr((rows, n_out), dst.get().add(r0 * n_out)) };
                         layer(input, l, o);
                     } else {
                         let o = ArrayViewMut2::from_shape((rows, w), &mut cur[..rows * w]).expect("buffer size");

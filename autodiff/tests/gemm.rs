@@ -13,18 +13,13 @@ fn fill(shape: (usize, usize), seed: u32) -> Array2<f32> {
     })
 }
 
+/// A GEMM entry point under test.
+type Kernel = dyn Fn(f32, ndarray::ArrayView2<f32>, ndarray::ArrayView2<f32>, f32, ndarray::ArrayViewMut2<f32>);
+
 /// Checks `C = alpha op(A) op(B) + beta C0` elementwise against the f64 product, within the
 /// classical bound `|err| <= gamma_k sum |a||b| + u |beta c|` with `gamma_k = k u / (1 - k u)`,
 /// u = 2^-24 (Higham, Accuracy and Stability, 3.5), doubled for the alpha scaling.
-fn check(
-    kernel: &dyn Fn(f32, ndarray::ArrayView2<f32>, ndarray::ArrayView2<f32>, f32, ndarray::ArrayViewMut2<f32>),
-    m: usize,
-    k: usize,
-    n: usize,
-    ta: bool,
-    tb: bool,
-    beta: f32,
-) {
+fn check(kernel: &Kernel, m: usize, k: usize, n: usize, ta: bool, tb: bool, beta: f32) {
     let a_store = if ta { fill((k, m), 1) } else { fill((m, k), 1) };
     let b_store = if tb { fill((n, k), 2) } else { fill((k, n), 2) };
     let a = if ta { a_store.t() } else { a_store.view() };

@@ -106,7 +106,6 @@ pub fn sgemm_ex(
         let mc = MC_MAX.min(m.div_ceil(threads).div_ceil(MR) * MR);
         let blocks = m.div_ceil(mc);
         let run = |range: std::ops::Range<usize>| {
-            let cp = cptr;
             PACK_A.with(|pa| {
                 let mut pa = pa.borrow_mut();
                 pa.resize(mc * KC.min(k), 0.0);
@@ -114,7 +113,7 @@ pub fn sgemm_ex(
                     let r0 = blk * mc;
                     let rows = mc.min(m - r0);
                     // SAFETY: each block writes only rows r0..r0+rows of C, disjoint across tasks.
-                    unsafe { block(alpha, &a, r0, rows, k, n, bp, &mut pa, cp.0, ldc, overwrite, epi) };
+                    unsafe { block(alpha, &a, r0, rows, k, n, bp, &mut pa, cptr.get(), ldc, overwrite, epi) };
                 }
             });
         };

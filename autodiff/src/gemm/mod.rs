@@ -108,7 +108,8 @@ pub fn gemm_bias_act_portable<T: crate::Real>(
     for mut row in c.rows_mut() {
         for (v, &b) in row.iter_mut().zip(bias) {
             let x = *v + b;
-            *v = if relu && !(x > T::zero()) { T::zero() } else { x };
+            // NaN maps to 0 as in the AVX-512 epilogue (max_ps returns its second operand).
+            *v = if relu && x.partial_cmp(&T::zero()) != Some(std::cmp::Ordering::Greater) { T::zero() } else { x };
         }
     }
 }

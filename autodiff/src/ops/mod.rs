@@ -66,10 +66,9 @@ pub(crate) fn map<T: Real>(x: &Array2<T>, f: impl Fn(T) -> T + Sync) -> Array2<T
             let mut out = Array2::<T>::uninit(x.dim());
             let dst = SendPtr(out.as_mut_ptr() as *mut T);
             for_ranges(src.len(), PAR_MIN_ELEMS / 2, |r| {
-                let d = dst;
                 for i in r {
                     // SAFETY: ranges are disjoint and within the freshly allocated output.
-                    unsafe { d.0.add(i).write(f(src[i])) };
+                    unsafe { dst.get().add(i).write(f(src[i])) };
                 }
             });
             // SAFETY: every element was written above.
@@ -89,10 +88,9 @@ pub(crate) fn zip_map<T: Real>(a: &Array2<T>, b: &Array2<T>, f: impl Fn(T, T) ->
         let mut out = Array2::<T>::uninit(shape);
         let dst = SendPtr(out.as_mut_ptr() as *mut T);
         for_ranges(sa.len(), PAR_MIN_ELEMS / 2, |r| {
-            let d = dst;
             for i in r {
                 // SAFETY: ranges are disjoint and within the freshly allocated output.
-                unsafe { d.0.add(i).write(f(sa[i], sb[i])) };
+                unsafe { dst.get().add(i).write(f(sa[i], sb[i])) };
             }
         });
         // SAFETY: every element was written above.
