@@ -1,0 +1,1 @@
+"""Reference generators for the nsr verification suite (see ../README.md)."""
