@@ -106,3 +106,46 @@ impl Bounds {
         mesh_normal + self.curvature * (t_tol + self.reference(r, scale)) + 4.0 * U * scale * self.curvature.max(1.0)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `2 D / c` bound against the exact answer for two concentric spheres `rho` and `rho - D`, over a grid of
+    /// radii, displacements and incidence cosines with `rho c^2 / 2 >= D` (the rays outside the band).
+    #[test]
+    fn two_d_over_c_bounds_concentric_spheres_outside_the_band() {
+        let mut worst: f64 = 0.0;
+        for rho in [0.1, 0.25, 1.0, 4.0] {
+            for d in [1e-7, 1e-5, 3e-5, 1e-3] {
+                for k in 1..=2000 {
+                    let c = k as f64 / 2000.0;
+                    if rho * c * c / 2.0 < d {
+                        continue;
+                    }
+                    // Impact parameter b = rho sin(theta); hit distances from the tangent plane's foot.
+                    let b = rho * (1.0 - c * c).sqrt();
+                    let dt = (rho * rho - b * b).sqrt() - ((rho - d) * (rho - d) - b * b).sqrt();
+                    worst = worst.max(dt / (2.0 * d / c));
+                }
+            }
+        }
+        assert!(worst <= 1.0, "exact / bound reached {worst}");
+        // And the bound is not slack by orders of magnitude: at the band's edge it is within a factor 2.
+        assert!(worst > 0.5, "bound unexpectedly loose: {worst}");
+    }
+
+    #[test]
+    fn tolerances_grow_with_the_references_error() {
+        let b = Bounds { delta_mesh: 2e-5, delta_normal: 5e-5, curvature: 4.0, mitsuba_ulps: 16.0, eps: 1e-5 };
+        let (scale, cos, t) = (5.0, 0.5, 4.0);
+        let exact = b.t_tol(Reference::Exact, scale, cos, t);
+        let mesh = b.t_tol(Reference::Trimesh, scale, cos, t);
+        let mitsuba = b.t_tol(Reference::Mitsuba, scale, cos, t);
+        let camera = b.t_tol(Reference::MitsubaCamera, scale, cos, t);
+        assert!(exact < mesh && mesh < mitsuba && mitsuba < camera);
+        // 2 (eps + 8 u scale) / c + 2 u t for the closed form.
+        assert!((exact - (2.0 * (1e-5 + 8.0 * U * 5.0) / 0.5 + 2.0 * U * 4.0)).abs() < 1e-15);
+        assert!(b.angle_tol(Reference::Exact, scale, exact) < b.angle_tol(Reference::Trimesh, scale, mesh));
+    }
+}
