@@ -13,7 +13,8 @@ const CHAIN: usize = 100;
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("tape");
-    group.throughput(Throughput::Elements(CHAIN as u64));
+    // Each link of the chain is two ops (mul, sin): throughput counts ops.
+    group.throughput(Throughput::Elements(2 * CHAIN as u64));
     for n in [1usize, 4] {
         let x0 = Array2::<f32>::from_elem((n, n), 0.5);
         group.bench_function(BenchmarkId::new("forward_recorded_100_ops", n), |b| {

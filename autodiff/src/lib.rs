@@ -9,7 +9,12 @@
 //! Central types: [`Tape`] (records ops), [`Var`] (a value on a tape; every op is a method),
 //! [`grad`] (reverse mode), [`ParamSet`] (named parameters) and [`optim::Adam`].
 //! `f32` is for work, `f64` for gradient checks; matrix multiplies of `f32` run on an AVX-512
-//! kernel when the CPU has one (see [`gemm`]).
+//! kernel when the CPU has one (see [`gemm`]), with bias and ReLU folded into its epilogue by
+//! [`Var::linear`]. [`fused::forward`] runs a stack of dense layers without a tape, chunked so
+//! activations stay in cache (inference for rendering). Hot loops flush denormals ([`ftz`]).
+//!
+//! Values are 2-D: points are `N x 3`, biases `1 x C`, losses `1 x 1`; broadcasting follows
+//! numpy on both axes. Make a fresh [`Tape`] per step; [`Tape::no_grad`] records nothing.
 //!
 //! ```
 //! use nsr_autodiff::{Tape, grad};
