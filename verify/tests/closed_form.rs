@@ -174,3 +174,41 @@ fn hits_are_never_inside_and_normals_are_unit() {
         }
     }
 }
+
+/// What accuracy costs, the error side (the time side is the `accuracy/` criterion group of
+/// `render/benches/sphere_trace.rs`): W1 torus frame 0 over `max_iters` x `eps`. Every setting must keep hits
+/// outside the surface and its mask differences inside the silhouette band that its `eps` and budget explain.
+#[test]
+fn accuracy_sweep() {
+    let (big_r, r) = (1.0, 0.25);
+    let torus = Torus::new(Vec3::zeros(), big_r as f32, r as f32);
+    let cam = spec_frames()[0];
+    println!("max_iters      eps   max|dt|  mask diffs (band 1e-2 / outside)");
+    for max_iters in [16u32, 32, 64, 128] {
+        for eps in [1e-3f32, 1e-4, 1e-5, 1e-6] {
+            let settings = TraceSettings { max_iters, eps, ..TraceSettings::default() };
+            let frame = trace(&torus, &cam, &settings);
+            let far = settings.far as f64;
+            let rep = compare(
+                &frame,
+                |o, d| torus_hit(o, d, big_r, r, far),
+                |o, d| closest_approach(o, d, far, |p| torus_sdf(p, big_r, r)),
+                1e-2,
+            );
+            println!(
+                "{max_iters:9} {eps:8.0e} {:9.2e}  {} / {}",
+                rep.max_dt, rep.mask_diffs_near_silhouette, rep.mask_diffs_elsewhere
+            );
+            for px in 0..cam.pixels() {
+                if let Some(p) = frame.point(px % cam.width, px / cam.width) {
+                    assert!(torus.distance(p) >= -1e-6, "hit inside at max_iters {max_iters}, eps {eps:e}");
+                }
+            }
+            // With 32 or more iterations every ray that is not within 1e-2 of the silhouette converges
+            // (the median ray takes 8 evaluations).
+            if max_iters >= 32 {
+                assert_eq!(rep.mask_diffs_elsewhere, 0, "max_iters {max_iters}, eps {eps:e}");
+            }
+        }
+    }
+}
