@@ -87,19 +87,40 @@ pub fn shade_into(
     let cam = &frame.camera;
     let w = cam.width;
     assert_eq!(out.len(), frame.t.len(), "shade_into: output size differs from the frame");
-    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-        for (i, c) in row.iter_mut().enumerate() {
-            let px = j * w + i;
-            let t = frame.t[px];
-            *c = if t.is_finite() {
-                let ray = cam.ray(i, j);
-                let color = shading.color(albedo(ray.at(t)), frame.normal[px], -ray.dir);
-                if color.iter().all(|v| v.is_finite()) { color } else { background }
-            } else {
-                background
-            };
+    // Bands of rows: background everywhere first (a memset when black), then only the pixels that hit.
+    let rows = cam.height.div_ceil(4 * rayon::current_num_threads()).max(1);
+    out.par_chunks_mut(rows * w).enumerate().for_each(|(band, colors)| {
+        fill(colors, background);
+        let first = band * rows * w;
+        let ts = &frame.t[first..first + colors.len()];
+        // Most of a frame is background: skip 16 pixels at a time where no ray hit (one vector compare).
+        for (chunk, (cs, tc)) in colors.chunks_mut(16).zip(ts.chunks(16)).enumerate() {
+            if tc.iter().all(|&t| t == f32::INFINITY) {
+                continue;
+            }
+            for (k, (c, &t)) in cs.iter_mut().zip(tc).enumerate() {
+                if t.is_finite() {
+                    let px = first + chunk * 16 + k;
+                    let ray = cam.ray(px % w, px / w);
+                    let color = shading.color(albedo(ray.at(t)), frame.normal[px], -ray.dir);
+                    if color.iter().all(|v| v.is_finite()) {
+                        *c = color;
+                    }
+                }
+            }
         }
     });
+}
+
+/// Fills with one colour; black as a memset (filling `Vec3` by element is 3 scalar stores each).
+fn fill(colors: &mut [Vec3], color: Vec3) {
+    if color == Vec3::zeros() {
+        // SAFETY: nalgebra's `Vector3<f32>` is `repr(C)` over `[f32; 3]` (ArrayStorage), so a slice of n of them
+        // is 3n contiguous f32.
+        unsafe { std::slice::from_raw_parts_mut(colors.as_mut_ptr().cast::<f32>(), colors.len() * 3) }.fill(0.0);
+    } else {
+        colors.fill(color);
+    }
 }
 
 #[cfg(test)]

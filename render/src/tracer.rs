@@ -135,13 +135,13 @@ pub fn trace_into<S: Sdf + ?Sized>(sdf: &S, camera: &Camera, settings: &TraceSet
     image.normal.resize(w * h, Vec3::zeros());
     image.iterations.resize(w * h, 0);
 
-    // Bands of rows: at most `batch_rays` rays, and enough bands (4 per thread) for work stealing to
-    // even out rows that miss everything against rows full of surface.
-    let by_batch = (settings.batch_rays / w).max(1);
-    let by_balance = h.div_ceil(4 * rayon::current_num_threads()).max(1);
-    let rows = by_batch.min(by_balance);
     let bounds = sdf.bounds().padded(10.0 * settings.eps);
     let rect = screen_rect(camera, &bounds);
+    // Bands of rows: at most `batch_rays` rays, and enough bands over the rows that can hit (4 per thread) for
+    // work stealing to even out rows full of surface against rows with little; whole 4-row packet blocks.
+    let by_batch = (settings.batch_rays / w).max(1);
+    let by_balance = (rect.3 - rect.2).max(1).div_ceil(4 * rayon::current_num_threads());
+    let rows = by_batch.min(by_balance).next_multiple_of(BLOCK).min(h);
     let job =
         Job { camera: *camera, settings: *settings, bounds, rect, inv_lipschitz: 1.0 / sdf.lipschitz().max(1e-12) };
 
@@ -163,6 +163,14 @@ struct Band<'a> {
     t: &'a mut [f32],
     normal: &'a mut [Vec3],
     iterations: &'a mut [u16],
+}
+
+/// Zeroes normals as one memset (filling `Vec3` by element is 3 scalar stores each).
+fn fill_zero(v: &mut [Vec3]) {
+    // SAFETY: nalgebra's `Vector3<f32>` is `repr(C)` over `[f32; 3]` (ArrayStorage), so a slice of n of them is
+    // 3n contiguous f32, and all-zero bits are a valid f32.
+    let flat = unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f32>(), v.len() * 3) };
+    flat.fill(0.0);
 }
 
 /// Everything a band needs besides the field, copied per call so bands share nothing mutable.
@@ -259,7 +267,7 @@ impl Job {
         let w = self.camera.width;
         let rows = out.t.len() / w;
         out.t.fill(f32::INFINITY);
-        out.normal.fill(Vec3::zeros());
+        fill_zero(out.normal);
         out.iterations.fill(0);
         // Only the rows and columns of the screen rectangle of the bounds are traced.
         let (c0, c1, r0, r1) = self.rect;

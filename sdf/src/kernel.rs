@@ -27,6 +27,55 @@ pub(crate) fn kernel_batch<K: Kernel>(k: &K, p: Points<'_>, out: &mut [f32]) {
     eval_batch(k, p.x, p.y, p.z, out);
 }
 
+/// An unnormalised gradient formula on bare coordinates, for vectorised normals. It may return non-finite
+/// or zero vectors at degenerate points (medial axes, overflow); [`normal_kernel_batch`] sends those to the
+/// robust gradient ([`kernel_normal`]).
+pub(crate) trait GradKernel: Sdf {
+    /// A vector parallel to the gradient at `(x, y, z)`.
+    fn grad(&self, x: f32, y: f32, z: f32) -> [f32; 3];
+}
+
+/// `g / |g|` for the kernel's gradient formula at one point: the shared arithmetic of the scalar and the
+/// vectorised normals, so both round alike.
+#[inline(always)]
+fn fast_normal<K: GradKernel>(k: &K, x: f32, y: f32, z: f32) -> Vec3 {
+    let [gx, gy, gz] = k.grad(x, y, z);
+    let inv = 1.0 / (gx * gx + gy * gy + gz * gz).sqrt();
+    Vec3::new(gx * inv, gy * inv, gz * inv)
+}
+
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn normal_lanes<K: GradKernel>(k: &K, x: &[f32], y: &[f32], z: &[f32], out: &mut [Vec3]) {
+    let n = out.len();
+    let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
+    for i in 0..n {
+        out[i] = fast_normal(k, x[i], y[i], z[i]);
+    }
+}
+
+/// The unit normal at `p` for kernels: the fast formula, or the normalised robust gradient where that is not
+/// finite. Implementations of [`Sdf::normal`] call this so scalar and batch normals agree bit for bit.
+pub(crate) fn kernel_normal<K: GradKernel>(k: &K, p: Vec3) -> Vec3 {
+    let n = fast_normal(k, p.x, p.y, p.z);
+    if n.iter().all(|c| c.is_finite()) {
+        return n;
+    }
+    let g = k.gradient(p);
+    let len = g.norm();
+    if len > 0.0 && len.is_finite() { g / len } else { Vec3::zeros() }
+}
+
+/// Unit normals for a batch: the vectorised formula, then the robust path wherever it was not finite.
+pub(crate) fn normal_kernel_batch<K: GradKernel>(k: &K, p: Points<'_>, out: &mut [Vec3]) {
+    assert_eq!(p.len(), out.len(), "normal_batch: output length differs from the batch");
+    normal_lanes(k, p.x, p.y, p.z, out);
+    for (i, o) in out.iter_mut().enumerate() {
+        if !o.iter().all(|c| c.is_finite()) {
+            *o = kernel_normal(k, p.get(i));
+        }
+    }
+}
+
 /// Points per stack chunk in the operations' batch paths (3 x 256 f32 = 3 KiB of stack).
 pub(crate) const CHUNK: usize = 256;
 
@@ -72,6 +121,14 @@ pub(crate) fn len3(x: f32, y: f32, z: f32) -> f32 {
     (x * x + y * y + z * z).sqrt()
 }
 
+/// Length of `(x, y)` without overflow or underflow: the plain square root where the squares are in range
+/// (nearly always), `hypot` otherwise. Much cheaper than `hypot` alone, which does not vectorise.
+#[inline]
+pub(crate) fn hypot2(x: f32, y: f32) -> f32 {
+    let r2 = x * x + y * y;
+    if r2.is_normal() && r2 < f32::MAX { r2.sqrt() } else { x.hypot(y) }
+}
+
 /// Length of `(x, y)`.
 #[inline(always)]
 pub(crate) fn len2(x: f32, y: f32) -> f32 {
@@ -83,6 +140,11 @@ pub(crate) fn len2(x: f32, y: f32) -> f32 {
 /// vectors do not overflow the squared norm.
 #[inline]
 pub(crate) fn unit_or(v: Vec3, fallback: Vec3) -> Vec3 {
+    // Fast path for the usual case (renderers ask for normals at moderate points): a normal, finite squared norm.
+    let n2 = v.norm_squared();
+    if n2.is_normal() && n2 < f32::MAX {
+        return v / n2.sqrt();
+    }
     let m = v.amax();
     if m.is_nan() || v.iter().any(|c| c.is_nan()) {
         return Vec3::repeat(f32::NAN);

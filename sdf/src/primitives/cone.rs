@@ -1,5 +1,5 @@
 use crate::error::{finite, non_negative, positive};
-use crate::kernel::{Kernel, kernel_batch, len2, unit_or};
+use crate::kernel::{Kernel, hypot2, kernel_batch, len2, unit_or};
 use crate::{Aabb, Error, Mat3, Points, Result, Sdf, Vec3};
 
 /// A capped cone (a frustum) around the z axis: radius `bottom_radius` at `z = -half_height`,
@@ -112,7 +112,7 @@ impl Sdf for CappedCone {
     /// `(rho, z)` to 3D; on the surface itself, that edge's outward normal.
     fn gradient(&self, p: Vec3) -> Vec3 {
         let d = p - self.center;
-        let r = d.x.hypot(d.y); // hypot: no overflow for huge coordinates
+        let r = hypot2(d.x, d.y); // no overflow for huge coordinates
         if r.is_nan() || d.z.is_nan() {
             return Vec3::repeat(f32::NAN);
         }

@@ -1,5 +1,5 @@
 use crate::error::{finite, positive};
-use crate::kernel::{Kernel, kernel_batch, len2, unit_or};
+use crate::kernel::{Kernel, hypot2, kernel_batch, len2, unit_or};
 use crate::{Aabb, Mat3, Points, Result, Sdf, Vec3};
 
 /// A capped cylinder around the z axis: radius `radius`, from `z = -half_height` to
@@ -59,7 +59,7 @@ impl Sdf for CappedCylinder {
     /// The rectangle's 2D gradient in `(rho, z)`, turned back into 3D along the radial direction.
     fn gradient(&self, p: Vec3) -> Vec3 {
         let d = p - self.center;
-        let rho = d.x.hypot(d.y); // hypot: no overflow for huge coordinates
+        let rho = hypot2(d.x, d.y); // no overflow for huge coordinates
         let (ux, uy) = if rho > 0.0 { (d.x / rho, d.y / rho) } else { (1.0, 0.0) };
         let sz = if d.z < 0.0 { -1.0 } else { 1.0 };
         let (qr, qz) = (rho - self.radius, d.z.abs() - self.half_height);
@@ -68,7 +68,7 @@ impl Sdf for CappedCylinder {
         }
         let (gr, gz) = if qr > 0.0 || qz > 0.0 {
             let (a, b) = (qr.max(0.0), qz.max(0.0));
-            let l = a.hypot(b);
+            let l = hypot2(a, b);
             (a / l, b / l)
         } else if qr >= qz {
             (1.0, 0.0)

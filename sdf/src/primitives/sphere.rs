@@ -1,5 +1,5 @@
 use crate::error::{finite, positive};
-use crate::kernel::{Kernel, kernel_batch, len3, unit_or};
+use crate::kernel::{GradKernel, Kernel, kernel_batch, kernel_normal, len3, normal_kernel_batch, unit_or};
 use crate::{Aabb, Mat3, Points, Result, Sdf, Vec3};
 
 /// A sphere: `|p - c| - r`. Exact.
@@ -51,5 +51,21 @@ impl Sdf for Sphere {
 
     fn distance_batch(&self, p: Points<'_>, out: &mut [f32]) {
         kernel_batch(self, p, out);
+    }
+
+    fn normal(&self, p: Vec3) -> Vec3 {
+        kernel_normal(self, p)
+    }
+
+    fn normal_batch(&self, p: Points<'_>, out: &mut [Vec3]) {
+        normal_kernel_batch(self, p, out);
+    }
+}
+
+impl GradKernel for Sphere {
+    /// `p - c` (zero at the centre, where the scalar path picks a direction).
+    #[inline(always)]
+    fn grad(&self, x: f32, y: f32, z: f32) -> [f32; 3] {
+        [x - self.center.x, y - self.center.y, z - self.center.z]
     }
 }

@@ -1,5 +1,5 @@
 use crate::error::{finite, positive};
-use crate::kernel::{Kernel, kernel_batch, len2, unit_or};
+use crate::kernel::{GradKernel, Kernel, hypot2, kernel_batch, kernel_normal, len2, normal_kernel_batch, unit_or};
 use crate::{Aabb, Error, Mat3, Points, Result, Sdf, Vec3};
 
 /// A torus around the z axis: `|(|p.xy| - R, p.z)| - r` for major radius R and minor radius r. Exact.
@@ -62,7 +62,7 @@ impl Sdf for Torus {
     /// The unit vector from the nearest point of the tube's centre line to `p`.
     fn gradient(&self, p: Vec3) -> Vec3 {
         let d = p - self.center;
-        let rho = d.x.hypot(d.y); // hypot: no overflow for huge coordinates
+        let rho = hypot2(d.x, d.y); // no overflow for huge coordinates
         // On the z axis every radial direction is nearest; pick +x.
         let (ux, uy) = if rho > 0.0 { (d.x / rho, d.y / rho) } else { (1.0, 0.0) };
         let q = rho - self.major;
@@ -76,5 +76,25 @@ impl Sdf for Torus {
 
     fn distance_batch(&self, p: Points<'_>, out: &mut [f32]) {
         kernel_batch(self, p, out);
+    }
+
+    fn normal(&self, p: Vec3) -> Vec3 {
+        kernel_normal(self, p)
+    }
+
+    fn normal_batch(&self, p: Points<'_>, out: &mut [Vec3]) {
+        normal_kernel_batch(self, p, out);
+    }
+}
+
+impl GradKernel for Torus {
+    /// `(q x / rho, q y / rho, z)` with `rho = |p.xy|`, `q = rho - R`: NaN on the z axis, where the scalar
+    /// path picks a direction.
+    #[inline(always)]
+    fn grad(&self, x: f32, y: f32, z: f32) -> [f32; 3] {
+        let (dx, dy, dz) = (x - self.center.x, y - self.center.y, z - self.center.z);
+        let rho = (dx * dx + dy * dy).sqrt();
+        let s = (rho - self.major) / rho;
+        [dx * s, dy * s, dz]
     }
 }
