@@ -87,26 +87,17 @@ pub fn shade_into(
     let cam = &frame.camera;
     let w = cam.width;
     assert_eq!(out.len(), frame.t.len(), "shade_into: output size differs from the frame");
-    // Bands of rows: background everywhere first (a memset when black), then only the pixels that hit.
-    let rows = cam.height.div_ceil(4 * rayon::current_num_threads()).max(1);
-    out.par_chunks_mut(rows * w).enumerate().for_each(|(band, colors)| {
+    // Band by band as traced: background everywhere first (a memset when black), then only the hit pixels.
+    let (rows, hits) = frame.hit_bands();
+    out.par_chunks_mut(rows * w).zip(hits).enumerate().for_each(|(band, (colors, hits))| {
         fill(colors, background);
         let first = band * rows * w;
-        let ts = &frame.t[first..first + colors.len()];
-        // Most of a frame is background: skip 16 pixels at a time where no ray hit (one vector compare).
-        for (chunk, (cs, tc)) in colors.chunks_mut(16).zip(ts.chunks(16)).enumerate() {
-            if tc.iter().all(|&t| t == f32::INFINITY) {
-                continue;
-            }
-            for (k, (c, &t)) in cs.iter_mut().zip(tc).enumerate() {
-                if t.is_finite() {
-                    let px = first + chunk * 16 + k;
-                    let ray = cam.ray(px % w, px / w);
-                    let color = shading.color(albedo(ray.at(t)), frame.normal[px], -ray.dir);
-                    if color.iter().all(|v| v.is_finite()) {
-                        *c = color;
-                    }
-                }
+        for &px in hits {
+            let px = px as usize;
+            let ray = cam.ray(px % w, px / w);
+            let color = shading.color(albedo(ray.at(frame.t[px])), frame.normal[px], -ray.dir);
+            if color.iter().all(|v| v.is_finite()) {
+                colors[px - first] = color;
             }
         }
     });
@@ -133,6 +124,22 @@ mod tests {
         let f = rainbow(Vec3::new(1.0, 0.0, 0.0));
         assert_relative_eq!(f(Vec3::new(0.5, -0.3, 2.0)), Vec3::new(0.5, 0.3, 0.98));
         assert_relative_eq!(f(Vec3::new(1.0, 0.0, 0.0)), Vec3::repeat(0.02));
+    }
+
+    #[test]
+    fn shade_colours_exactly_the_hits_on_background() {
+        use crate::{Camera, TraceImage, TraceSettings, trace};
+        use nsr_sdf::primitives::Sphere;
+        let cam = Camera::look_at(Vec3::new(0.0, -3.0, 0.0), Vec3::zeros(), Vec3::z(), 1.0, 40, 30).unwrap();
+        let bg = Vec3::new(0.1, 0.2, 0.3);
+        let untraced = shade(&TraceImage::new(cam), &Shading::Unlit, &|_| Vec3::repeat(1.0), bg);
+        assert!(untraced.iter().all(|c| *c == bg));
+        let frame = trace(&Sphere::new(Vec3::zeros(), 1.0), &cam, &TraceSettings::default());
+        let colors = shade(&frame, &Shading::Unlit, &|_| Vec3::repeat(1.0), bg);
+        let lit = colors.iter().filter(|c| **c == Vec3::repeat(1.0)).count();
+        // A disc of radius tan(asin(1/3)) * 15 = 5.3 px: about 88 pixels.
+        assert!(lit > 60 && lit == frame.hit_count() && lit == frame.mask().iter().filter(|m| **m).count());
+        assert_eq!(colors.iter().filter(|c| **c == bg).count(), colors.len() - lit);
     }
 
     #[test]

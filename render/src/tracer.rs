@@ -84,13 +84,23 @@ pub struct TraceImage {
     pub normal: Vec<Vec3>,
     /// Field evaluations the ray took (0 for rays that missed the bounds and never marched).
     pub iterations: Vec<u16>,
+    /// The hit pixels (row-major indices) of each band of `band_rows` rows, so shading visits only hits.
+    hits: Vec<Vec<u32>>,
+    band_rows: usize,
 }
 
 impl TraceImage {
     /// An empty image for `camera`, to be filled by [`trace_into`].
     pub fn new(camera: Camera) -> Self {
         let n = camera.pixels();
-        Self { camera, t: vec![f32::INFINITY; n], normal: vec![Vec3::zeros(); n], iterations: vec![0; n] }
+        Self {
+            camera,
+            t: vec![f32::INFINITY; n],
+            normal: vec![Vec3::zeros(); n],
+            iterations: vec![0; n],
+            hits: vec![Vec::new()],
+            band_rows: camera.height,
+        }
     }
 
     /// Whether the ray through pixel `(i, j)` hit the surface.
@@ -111,7 +121,13 @@ impl TraceImage {
 
     /// Number of pixels whose ray hit.
     pub fn hit_count(&self) -> usize {
-        self.t.iter().filter(|t| t.is_finite()).count()
+        self.hits.iter().map(Vec::len).sum()
+    }
+
+    /// The hit pixels as bands: `(rows per band, the row-major pixel indices of each band's hits)`. Band `b`
+    /// covers rows `b * rows ..`, so work on hits can run band-parallel over disjoint rows.
+    pub fn hit_bands(&self) -> (usize, &[Vec<u32>]) {
+        (self.band_rows, &self.hits)
     }
 }
 
@@ -144,16 +160,20 @@ pub fn trace_into<S: Sdf + ?Sized>(sdf: &S, camera: &Camera, settings: &TraceSet
     let rows = by_batch.min(by_balance).next_multiple_of(BLOCK).min(h);
     let job =
         Job { camera: *camera, settings: *settings, bounds, rect, inv_lipschitz: 1.0 / sdf.lipschitz().max(1e-12) };
+    image.band_rows = rows;
+    image.hits.resize_with(h.div_ceil(rows), Vec::new);
 
     image
         .t
         .par_chunks_mut(rows * w)
         .zip(image.normal.par_chunks_mut(rows * w))
         .zip(image.iterations.par_chunks_mut(rows * w))
+        .zip(image.hits.par_iter_mut())
         .enumerate()
-        .for_each(|(band, ((t, normal), iterations))| {
+        .for_each(|(band, (((t, normal), iterations), hits))| {
             let mut scratch = SCRATCH.with(|s| s.take());
-            job.trace_band(sdf, band * rows, Band { t, normal, iterations }, &mut scratch);
+            hits.clear();
+            job.trace_band(sdf, band * rows, Band { t, normal, iterations, hits }, &mut scratch);
             SCRATCH.with(|s| s.replace(scratch));
         });
 }
@@ -163,6 +183,8 @@ struct Band<'a> {
     t: &'a mut [f32],
     normal: &'a mut [Vec3],
     iterations: &'a mut [u16],
+    /// Image-wide indices of the band's hit pixels.
+    hits: &'a mut Vec<u32>,
 }
 
 /// Zeroes normals as one memset (filling `Vec3` by element is 3 scalar stores each).
@@ -354,6 +376,7 @@ impl Job {
             let px = s.hit_pixel[k] as usize;
             out.t[px] = s.hit_t[k];
             out.normal[px] = s.hit_normal[k];
+            out.hits.push((row0 * w + px) as u32);
         }
     }
 
