@@ -134,20 +134,25 @@ fn sphere_frames_match_quadratic() {
     }
 }
 
+/// The SPEC torus (radii 1, 0.25) traced from `cam` with `settings`, compared with the quartic; mask
+/// differences are split at closest approach `near_band`.
+fn torus_report(cam: &Camera, settings: &TraceSettings, near_band: f64) -> (TraceImage, Report) {
+    let (big_r, r) = (1.0, 0.25);
+    let frame = trace(&Torus::new(Vec3::zeros(), big_r as f32, r as f32), cam, settings);
+    let far = settings.far as f64;
+    let rep = compare(
+        &frame,
+        |o, d| torus_hit(o, d, big_r, r, far),
+        |o, d| closest_approach(o, d, far, |p| torus_sdf(p, big_r, r)),
+        near_band,
+    );
+    (frame, rep)
+}
+
 #[test]
 fn torus_frames_match_quartic() {
-    let (big_r, r) = (1.0, 0.25);
-    let torus = Torus::new(Vec3::zeros(), big_r as f32, r as f32);
-    let settings = TraceSettings::default();
     for cam in spec_frames() {
-        let frame = trace(&torus, &cam, &settings);
-        let far = settings.far as f64;
-        let rep = compare(
-            &frame,
-            |o, d| torus_hit(o, d, big_r, r, far),
-            |o, d| closest_approach(o, d, far, |p| torus_sdf(p, big_r, r)),
-            1e-3,
-        );
+        let (_, rep) = torus_report(&cam, &TraceSettings::default(), 1e-3);
         println!(
             "torus: {} hits compared, max |dt| = {:.2e}, mask differences near silhouette {}, elsewhere {}",
             rep.hits_compared, rep.max_dt, rep.mask_diffs_near_silhouette, rep.mask_diffs_elsewhere
@@ -180,21 +185,13 @@ fn hits_are_never_inside_and_normals_are_unit() {
 /// outside the surface and its mask differences inside the silhouette band that its `eps` and budget explain.
 #[test]
 fn accuracy_sweep() {
-    let (big_r, r) = (1.0, 0.25);
-    let torus = Torus::new(Vec3::zeros(), big_r as f32, r as f32);
+    let torus = Torus::new(Vec3::zeros(), 1.0, 0.25);
     let cam = spec_frames()[0];
     println!("max_iters      eps   max|dt|  mask diffs (band 1e-2 / outside)");
     for max_iters in [16u32, 32, 64, 128] {
         for eps in [1e-3f32, 1e-4, 1e-5, 1e-6] {
             let settings = TraceSettings { max_iters, eps, ..TraceSettings::default() };
-            let frame = trace(&torus, &cam, &settings);
-            let far = settings.far as f64;
-            let rep = compare(
-                &frame,
-                |o, d| torus_hit(o, d, big_r, r, far),
-                |o, d| closest_approach(o, d, far, |p| torus_sdf(p, big_r, r)),
-                1e-2,
-            );
+            let (frame, rep) = torus_report(&cam, &settings, 1e-2);
             println!(
                 "{max_iters:9} {eps:8.0e} {:9.2e}  {} / {}",
                 rep.max_dt, rep.mask_diffs_near_silhouette, rep.mask_diffs_elsewhere
