@@ -24,6 +24,7 @@ pub mod mesh;
 pub mod output;
 pub mod shade;
 pub mod tracer;
+mod zero;
 
 pub use camera::{Camera, Ray};
 pub use error::{Error, Result};

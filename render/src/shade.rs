@@ -103,15 +103,9 @@ pub fn shade_into(
     });
 }
 
-/// Fills with one colour; black as a memset (filling `Vec3` by element is 3 scalar stores each).
+/// Fills with one colour; black as a memset.
 fn fill(colors: &mut [Vec3], color: Vec3) {
-    if color == Vec3::zeros() {
-        // SAFETY: nalgebra's `Vector3<f32>` is `repr(C)` over `[f32; 3]` (ArrayStorage), so a slice of n of them
-        // is 3n contiguous f32.
-        unsafe { std::slice::from_raw_parts_mut(colors.as_mut_ptr().cast::<f32>(), colors.len() * 3) }.fill(0.0);
-    } else {
-        colors.fill(color);
-    }
+    if color == Vec3::zeros() { crate::zero::zero(colors) } else { colors.fill(color) }
 }
 
 #[cfg(test)]

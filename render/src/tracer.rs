@@ -187,14 +187,6 @@ struct Band<'a> {
     hits: &'a mut Vec<u32>,
 }
 
-/// Zeroes normals as one memset (filling `Vec3` by element is 3 scalar stores each).
-fn fill_zero(v: &mut [Vec3]) {
-    // SAFETY: nalgebra's `Vector3<f32>` is `repr(C)` over `[f32; 3]` (ArrayStorage), so a slice of n of them is
-    // 3n contiguous f32, and all-zero bits are a valid f32.
-    let flat = unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f32>(), v.len() * 3) };
-    flat.fill(0.0);
-}
-
 /// Everything a band needs besides the field, copied per call so bands share nothing mutable.
 #[derive(Clone, Copy)]
 struct Job {
@@ -278,6 +270,9 @@ struct Scratch {
     hit_dist: Vec<f32>,
     hit_side: Vec<f32>,
     hit_dir: Vec<Vec3>,
+    /// Per refinement candidate: the hit it refines and its Newton-stepped t.
+    candidate: Vec<u32>,
+    candidate_t: Vec<f32>,
 }
 
 thread_local! {
@@ -289,7 +284,7 @@ impl Job {
         let w = self.camera.width;
         let rows = out.t.len() / w;
         out.t.fill(f32::INFINITY);
-        fill_zero(out.normal);
+        crate::zero::zero(out.normal);
         out.iterations.fill(0);
         // Only the rows and columns of the screen rectangle of the bounds are traced.
         let (c0, c1, r0, r1) = self.rect;
@@ -388,33 +383,31 @@ impl Job {
         const MIN_COS: f32 = 0.01;
         let hits = s.hit_pixel.len();
         let eye = self.camera.eye;
-        let mut candidate = std::mem::take(&mut s.active); // reuse a buffer: indices of hits with a step
-        candidate.clear();
+        s.candidate.clear();
+        s.candidate_t.clear();
         for k in 0..hits {
             let cos = -s.hit_side[k] * s.hit_normal[k].dot(&s.hit_dir[k]);
-            let d = s.hit_dist[k];
             // Aim a tenth of `eps` short of the surface, so f32 rounding of the new point (~1e-7 at unit scale)
             // does not put it inside.
-            let step = (d - 0.1 * self.settings.eps) / cos;
+            let step = (s.hit_dist[k] - 0.1 * self.settings.eps) / cos;
             if cos > MIN_COS && step > 0.0 && step.is_finite() {
                 let t = s.hit_t[k] + step;
                 let q = eye + s.hit_dir[k] * t;
-                let j = candidate.len();
-                candidate.push(k as u32);
-                (s.x[j], s.y[j], s.z[j]) = (q.x, q.y, q.z);
-                s.hit_dist[j] = t; // the candidate t, stored beside its point
+                let j = s.candidate.len();
+                (s.x[j], s.y[j], s.z[j]) = (q.x, q.y, q.z); // j <= k: the hit points are no longer needed
+                s.candidate.push(k as u32);
+                s.candidate_t.push(t);
             }
         }
-        let n = candidate.len();
+        let n = s.candidate.len();
         s.dist.resize(n.max(s.dist.len()), 0.0);
         sdf.distance_batch(Points::new(&s.x[..n], &s.y[..n], &s.z[..n]), &mut s.dist[..n]);
-        for (j, &k) in candidate.iter().enumerate() {
+        for (j, &k) in s.candidate.iter().enumerate() {
             let k = k as usize;
             if s.dist[j] * s.hit_side[k] >= 0.0 {
-                s.hit_t[k] = s.hit_dist[j];
+                s.hit_t[k] = s.candidate_t[j];
             }
         }
-        s.active = candidate;
     }
 }
 
