@@ -29,6 +29,10 @@ impl<T: Real> Param<T> {
     pub fn grad(&self) -> &Array2<T> {
         &self.grad
     }
+    /// Its accumulated gradient for writing (paths that compute gradients without a tape).
+    pub fn grad_mut(&mut self) -> &mut Array2<T> {
+        &mut self.grad
+    }
     /// Value and gradient together, for optimisers.
     pub fn value_and_grad_mut(&mut self) -> (&mut Array2<T>, &Array2<T>) {
         (Rc::make_mut(&mut self.value), &self.grad)

@@ -23,6 +23,7 @@ mod error;
 pub mod mesh;
 pub mod output;
 pub mod shade;
+pub mod splat;
 pub mod tracer;
 mod zero;
 

@@ -37,6 +37,24 @@ impl<T: Real> Adam<T> {
         self.t
     }
 
+    /// The moment estimates `(m, v)`, one pair per parameter in order (empty before the first step), for
+    /// checkpoints.
+    pub fn moments(&self) -> (&[Array2<T>], &[Array2<T>]) {
+        (&self.m, &self.v)
+    }
+
+    /// Continues from a checkpoint: `steps` taken so far and the moments [`Adam::moments`] returned.
+    ///
+    /// # Panics
+    /// If `m` and `v` differ in count or shapes.
+    pub fn restore(&mut self, steps: i32, m: Vec<Array2<T>>, v: Vec<Array2<T>>) {
+        assert_eq!(m.len(), v.len(), "one m and one v per parameter");
+        assert!(m.iter().zip(&v).all(|(a, b)| a.dim() == b.dim()), "m and v shapes differ");
+        self.t = steps;
+        self.m = m;
+        self.v = v;
+    }
+
     /// One update of every parameter from its accumulated gradient.
     pub fn step(&mut self, params: &mut ParamSet<T>) {
         if self.m.len() != params.len() {

@@ -1,0 +1,161 @@
+//! The harmonic (positional) encoding of points, as PyTorch3D's `HarmonicEmbedding` lays it out.
+//!
+//! For `n` frequencies `2^0 .. 2^(n-1)` a point `x` becomes `[sin(e), cos(e), x]` with
+//! `e[j n + k] = 2^k x_j`: `6 n + 3` features. Besides the tape form, the encoding's Jacobian is
+//! offered in both directions without a tape: [`Harmonic::pullback`] (feature gradient to point
+//! gradient, for normals and the eikonal term) and [`Harmonic::pushforward`] (a point cotangent
+//! to a feature cotangent, for differentiating that term again).
+
+use nsr_autodiff::ndarray::{Array2, ArrayView2, ArrayViewMut2};
+use nsr_autodiff::{Real, Var, concat};
+
+/// The encoding with `freqs` frequencies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Harmonic {
+    /// Number of frequencies (0 gives the raw point).
+    pub freqs: usize,
+}
+
+impl Harmonic {
+    /// Features per point: `6 freqs + 3`.
+    pub fn width(&self) -> usize {
+        6 * self.freqs + 3
+    }
+
+    /// Encodes `points` (`N x 3`) into `out` (`N x width`).
+    pub fn encode_into(&self, points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>) {
+        let n = self.freqs;
+        assert_eq!(out.dim(), (points.nrows(), self.width()), "encoding output shape");
+        for (p, mut o) in points.outer_iter().zip(out.outer_iter_mut()) {
+            for j in 0..3 {
+                let mut f = 1.0f32;
+                for k in 0..n {
+                    let (s, c) = (f * p[j]).sin_cos();
+                    o[j * n + k] = s;
+                    o[3 * n + j * n + k] = c;
+                    f *= 2.0;
+                }
+                o[6 * n + j] = p[j];
+            }
+        }
+    }
+
+    /// Encodes `points` (`N x 3`) into a new array.
+    pub fn encode(&self, points: ArrayView2<'_, f32>) -> Array2<f32> {
+        let mut out = Array2::zeros((points.nrows(), self.width()));
+        self.encode_into(points, out.view_mut());
+        out
+    }
+
+    /// The encoding on a tape (differentiable to any order): `e = x F` with a constant frequency
+    /// matrix, then `[sin e, cos e, x]`.
+    pub fn encode_var<T: Real>(&self, x: &Var<T>) -> Var<T> {
+        if self.freqs == 0 {
+            return x.clone();
+        }
+        let n = self.freqs;
+        let mut f = Array2::zeros((3, 3 * n));
+        for j in 0..3 {
+            for k in 0..n {
+                f[[j, j * n + k]] = T::from_f64((1u64 << k) as f64);
+            }
+        }
+        let e = x.matmul(&x.constant(f));
+        concat(&[&e.sin(), &e.cos(), x], 1)
+    }
+
+    /// `dL/dx` from `dL/dfeatures` (`N x width`) at `points`: the Jacobian transposed.
+    pub fn pullback(&self, points: ArrayView2<'_, f32>, feature_grad: ArrayView2<'_, f32>) -> Array2<f32> {
+        let n = self.freqs;
+        let mut out = Array2::zeros((points.nrows(), 3));
+        for ((p, g), mut o) in points.outer_iter().zip(feature_grad.outer_iter()).zip(out.outer_iter_mut()) {
+            for j in 0..3 {
+                let mut acc = g[6 * n + j];
+                let mut f = 1.0f32;
+                for k in 0..n {
+                    let (s, c) = (f * p[j]).sin_cos();
+                    acc += f * (c * g[j * n + k] - s * g[3 * n + j * n + k]);
+                    f *= 2.0;
+                }
+                o[j] = acc;
+            }
+        }
+        out
+    }
+
+    /// The feature cotangent that a point cotangent `c` (`N x 3`) becomes: the Jacobian applied to it.
+    pub fn pushforward(&self, points: ArrayView2<'_, f32>, c: ArrayView2<'_, f32>) -> Array2<f32> {
+        let n = self.freqs;
+        let mut out = Array2::zeros((points.nrows(), self.width()));
+        for ((p, c), mut o) in points.outer_iter().zip(c.outer_iter()).zip(out.outer_iter_mut()) {
+            for j in 0..3 {
+                let mut f = 1.0f32;
+                for k in 0..n {
+                    let (s, cs) = (f * p[j]).sin_cos();
+                    o[j * n + k] = f * cs * c[j];
+                    o[3 * n + j * n + k] = -f * s * c[j];
+                    f *= 2.0;
+                }
+                o[6 * n + j] = c[j];
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nsr_autodiff::ndarray::array;
+    use nsr_autodiff::{Tape, grad};
+
+    fn points() -> Array2<f32> {
+        array![[0.3, -1.2, 2.5], [-0.7, 0.05, 1.1]]
+    }
+
+    #[test]
+    fn layout_follows_pytorch3d() {
+        let h = Harmonic { freqs: 2 };
+        let e = h.encode(points().view());
+        assert_eq!(e.ncols(), 15);
+        // e[j n + k] = sin(2^k x_j): coordinate y (j = 1), frequency 2 (k = 1).
+        assert_eq!(e[[0, 3]], (2.0f32 * -1.2).sin());
+        assert_eq!(e[[0, 6 + 3]], (2.0f32 * -1.2).cos());
+        assert_eq!(e[[1, 12]], -0.7);
+    }
+
+    #[test]
+    fn tape_form_equals_direct_form() {
+        let h = Harmonic { freqs: 4 };
+        let tape = Tape::<f32>::new();
+        let e = h.encode_var(&tape.constant(points()));
+        let direct = h.encode(points().view());
+        // sin/cos of the same f32 products; the tape's product goes through a 3-term dot whose two other terms are
+        // exact zeros, so the arguments are bit-identical and the values agree to the libm's rounding.
+        for (a, b) in e.value().iter().zip(direct.iter()) {
+            assert!((a - b).abs() <= 1e-6, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn jacobian_directions_match_the_tape() {
+        let h = Harmonic { freqs: 3 };
+        let x = points();
+        let g = Array2::from_shape_fn((2, h.width()), |(i, j)| ((i * 7 + j * 3) % 5) as f32 * 0.25 - 0.5);
+        let tape = Tape::<f32>::new();
+        let xv = tape.var(x.clone());
+        let e = h.encode_var(&xv);
+        let [dx] = grad(&[&e.mul(&tape.constant(g.clone())).sum()], &[&xv], false).unwrap().try_into().unwrap();
+        let pulled = h.pullback(x.view(), g.view());
+        // f32 sums of <= 10 terms of size <= 2^2: a few ulps of 8.
+        for (a, b) in dx.value().iter().zip(pulled.iter()) {
+            assert!((a - b).abs() <= 1e-5, "pullback {a} vs {b}");
+        }
+        // <J c, g> = <c, J^T g> for any c.
+        let c = array![[0.5, -1.0, 2.0], [1.5, 0.25, -0.75]];
+        let pushed = h.pushforward(x.view(), c.view());
+        let lhs: f32 = (&pushed * &g).sum();
+        let rhs: f32 = (&c * &pulled).sum();
+        assert!((lhs - rhs).abs() <= 1e-5 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
+    }
+}

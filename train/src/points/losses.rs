@@ -1,0 +1,77 @@
+//! The point-cloud losses of SPEC section 1, on a tape and as closed-form cotangents for the fused step.
+//!
+//! `surface = mean |d(p)|` over cloud points, `inter = mean exp(-100 |d(q)|)` over random points `q` in the
+//! bounds (pushes the zero set away from empty space), `eikonal = mean | |grad d(q)| - 1 |`, and, when the cloud
+//! has normals, `normal = mean |grad d(p) - n(p)|` (optional). Total: `surface + w_i inter + w_e eikonal + w_n normal`.
+
+use nsr_autodiff::Var;
+use serde::Serialize;
+
+/// Sharpness of the inter term (the course's `exp(-1e2 |d|)`).
+pub const INTER_SHARPNESS: f32 = 100.0;
+
+/// Term weights (the surface term has weight 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LossWeights {
+    /// Weight of the inter term.
+    pub inter: f32,
+    /// Weight of the eikonal term.
+    pub eikonal: f32,
+    /// Weight of the normal term (0 = off).
+    pub normal: f32,
+}
+
+/// One step's loss terms (unweighted) and the weighted total.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Losses {
+    /// Mean |d| on the cloud.
+    pub surface: f32,
+    /// Mean exp(-100 |d|) on random points.
+    pub inter: f32,
+    /// Mean | |grad d| - 1 | on random points.
+    pub eikonal: f32,
+    /// Mean |grad d - n| on the cloud (0 when unused).
+    pub normal: f32,
+    /// The weighted sum that is minimised.
+    pub total: f32,
+}
+
+/// The losses on a tape: `d_surface` (`N x 1`), `d_random` (`M x 1`), `grad_random` (`M x 3`), and the cloud
+/// gradients against normals (`N x 3` each) when the normal term is on. Returns the total and the terms.
+pub fn losses_var(
+    w: &LossWeights,
+    d_surface: &Var<f32>,
+    d_random: &Var<f32>,
+    grad_random: &Var<f32>,
+    normal_fit: Option<(&Var<f32>, &Var<f32>)>,
+) -> (Var<f32>, Losses) {
+    let surface = d_surface.abs().mean();
+    let inter = d_random.abs().scale(-INTER_SHARPNESS).exp().mean();
+    let eikonal = grad_random.norm(1).shift(-1.0).abs().mean();
+    let mut total = surface.add(&inter.scale(w.inter)).add(&eikonal.scale(w.eikonal));
+    let mut normal_value = 0.0;
+    if let Some((g, n)) = normal_fit {
+        let normal = g.sub(n).norm(1).mean();
+        normal_value = normal.item();
+        total = total.add(&normal.scale(w.normal));
+    }
+    let terms = Losses {
+        surface: surface.item(),
+        inter: inter.item(),
+        eikonal: eikonal.item(),
+        normal: normal_value,
+        total: total.item(),
+    };
+    (total, terms)
+}
+
+/// `d/dx |x|` with the subgradient 0 at 0 (what the tape's `abs` uses).
+pub fn sign(x: f32) -> f32 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}

@@ -1,0 +1,56 @@
+//! The `points` job's pictures: the input cloud and the learned surface as turntables (SPEC point-cloud cameras:
+//! R = 3, f = 2, up y, 20 views).
+
+use crate::Result;
+use crate::model::NeuralSdf;
+use nsr_render::camera::{UpAxis, surround};
+use nsr_render::output::{to_rgb8, write_gif};
+use nsr_render::shade::shade_into;
+use nsr_render::splat::splat_points;
+use nsr_render::{Camera, Shading, TraceImage, TraceSettings, trace_into};
+use nsr_sdf::Vec3;
+use std::path::Path;
+
+/// Views per turntable.
+pub const VIEWS: usize = 20;
+
+/// The SPEC point-cloud turntable cameras.
+pub fn cameras(width: usize, height: usize) -> Result<Vec<Camera>> {
+    Ok(surround(VIEWS, 3.0, 2.0, UpAxis::Y, width, height)?)
+}
+
+/// The cloud as discs coloured by position (the course's `part_2_input.gif`).
+pub fn render_cloud(points: &[Vec3], width: usize, height: usize, gif: &Path) -> Result<()> {
+    let radius = 0.004 * width.min(height) as f32;
+    let (lo, hi) =
+        points.iter().fold((Vec3::repeat(f32::MAX), Vec3::repeat(f32::MIN)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let span = (hi - lo).map(|v| v.max(1e-12));
+    let color = |p: Vec3| (p - lo).component_div(&span).map(|v| 0.15 + 0.85 * v);
+    let frames: Vec<_> = cameras(width, height)?
+        .iter()
+        .map(|c| to_rgb8(&splat_points(c, points, radius, color), width, height))
+        .collect();
+    Ok(write_gif(gif, &frames, 10)?)
+}
+
+/// The learned surface by sphere tracing, Lambert-shaded in a constant albedo (the course's `part_2.gif`).
+pub fn render_surface(
+    field: &NeuralSdf,
+    settings: &TraceSettings,
+    width: usize,
+    height: usize,
+    gif: &Path,
+) -> Result<()> {
+    let cams = cameras(width, height)?;
+    let mut frame = TraceImage::new(cams[0]);
+    let mut colors = vec![Vec3::zeros(); width * height];
+    let albedo = |_| Vec3::new(0.9, 0.85, 0.75);
+    let light = Shading::default_lambert();
+    let mut frames = Vec::with_capacity(cams.len());
+    for cam in &cams {
+        trace_into(field, cam, settings, &mut frame);
+        shade_into(&frame, &light, &albedo, Vec3::zeros(), &mut colors);
+        frames.push(to_rgb8(&colors, width, height));
+    }
+    Ok(write_gif(gif, &frames, 10)?)
+}
