@@ -1,0 +1,18 @@
+//! The fused training step on the portable GEMM kernel (`NSR_GEMM=portable`, the path CPUs
+//! without AVX-512 take) against the generic tape on the same kernel.
+
+#[path = "fused_train_support/mod.rs"]
+mod support;
+
+/// As in `fused_train.rs`: summation-order differences only.
+const TOL: f32 = 1e-5;
+
+#[test]
+fn portable_fused_step_matches_tape() {
+    // SAFETY: the only test in this binary sets the variable before any thread reads it (the
+    // kernel choice is read once, on the first GEMM).
+    unsafe { std::env::set_var("NSR_GEMM", "portable") };
+    assert_eq!(nsr_autodiff::gemm::kernel(), nsr_autodiff::gemm::Kernel::Portable);
+    support::run_all(TOL);
+    rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| support::run_all(TOL));
+}

@@ -1,0 +1,181 @@
+//! Shared by `fused_train.rs` (the process's default GEMM kernel) and
+//! `fused_train_portable.rs` (`NSR_GEMM=portable`): the fused training step against the
+//! generic tape on the same network and loss.
+//!
+//! Why the masks agree: the tape's `linear` and the fused forward call the same GEMM kernel,
+//! which sums each output element over k in one fixed order whatever the row blocking, so
+//! the pre-activations, and with them the ReLU masks, are bitwise equal on both paths. Only
+//! the backward sums differ in order.
+
+use ndarray::{Array2, ArrayView2};
+use nsr_autodiff::fused::{ReluMlp, step_backward, step_forward};
+use nsr_autodiff::{Tape, Var, concat, grad};
+
+/// Deterministic data (xorshift), so failures reproduce.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    pub fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
+    }
+    pub fn array(&mut self, shape: (usize, usize), lo: f32, hi: f32) -> Array2<f32> {
+        Array2::from_shape_simple_fn(shape, || self.uniform(lo, hi))
+    }
+}
+
+/// A network as the tests hold it: weights, `1 x out` biases, skip layers.
+pub struct Net {
+    pub ws: Vec<Array2<f32>>,
+    pub bs: Vec<Array2<f32>>,
+    pub skips: Vec<usize>,
+}
+
+impl Net {
+    /// `features -> hidden[0] -> ... -> 1`, He-uniform weights, small biases.
+    pub fn new(rng: &mut Rng, features: usize, hidden: &[usize], skips: &[usize]) -> Net {
+        let mut outs = hidden.to_vec();
+        outs.push(1);
+        let (mut ws, mut bs) = (Vec::new(), Vec::new());
+        for (l, &out) in outs.iter().enumerate() {
+            let fan_in = if l == 0 { features } else { outs[l - 1] + if skips.contains(&l) { features } else { 0 } };
+            let bound = (6.0 / fan_in as f32).sqrt();
+            ws.push(rng.array((fan_in, out), -bound, bound));
+            bs.push(rng.array((1, out), -0.1, 0.1));
+        }
+        Net { ws, bs, skips: skips.to_vec() }
+    }
+
+    pub fn mlp(&self) -> ReluMlp<'_> {
+        ReluMlp {
+            layers: self.ws.iter().zip(&self.bs).map(|(w, b)| (w.view(), b.as_slice().unwrap())).collect(),
+            skips: &self.skips,
+        }
+    }
+
+    /// The same network on the tape, ReLU and concat ops as a user would write it.
+    fn tape_forward(&self, x: &Var<f32>, params: &[Var<f32>]) -> Var<f32> {
+        let n = self.ws.len();
+        let mut h = x.clone();
+        for l in 0..n {
+            let input = if self.skips.contains(&l) { concat(&[&h, x], 1) } else { h.clone() };
+            h = input.linear(&params[2 * l], &params[2 * l + 1], l + 1 < n);
+        }
+        h
+    }
+}
+
+/// A loss of `(d_surface, d_eikonal, grad_eikonal)` on the tape.
+pub type Loss = dyn Fn(&Var<f32>, &Var<f32>, &Var<f32>) -> Var<f32>;
+
+/// `sum(a d_s) + sum(b d_e) + sum(C G)`: its cotangents are `a`, `b`, `C` themselves.
+pub fn linear_loss(a: Array2<f32>, b: Array2<f32>, c: Array2<f32>) -> Box<Loss> {
+    Box::new(move |ds, de, g| {
+        let t = ds.tape();
+        ds.mul(&t.constant(a.clone()))
+            .sum()
+            .add(&de.mul(&t.constant(b.clone())).sum())
+            .add(&g.mul(&t.constant(c.clone())).sum())
+    })
+}
+
+/// The `points` loss (SPEC): mean |d_s| + 0.1 mean exp(-100 |d_e|) + 0.02 mean | |G J| - 1 |,
+/// with a fixed `F x 3` map `J` standing in for the encoding's Jacobian.
+pub fn sdf_loss(j: Array2<f32>) -> Box<Loss> {
+    Box::new(move |ds, de, g| {
+        let t = ds.tape();
+        let surface = ds.abs().mean();
+        let inter = de.abs().scale(-100.0).exp().mean();
+        let eikonal = g.matmul(&t.constant(j.clone())).norm(1).shift(-1.0).abs().mean();
+        surface.add(&inter.scale(0.1)).add(&eikonal.scale(0.02))
+    })
+}
+
+/// The loss's cotangents at given values (a small tape of its own, as a training loop does).
+fn cotangents(loss: &Loss, ds: &[f32], de: &[f32], g: ArrayView2<'_, f32>) -> (Vec<f32>, Vec<f32>, Array2<f32>) {
+    let tape = Tape::new();
+    let ds = tape.var(Array2::from_shape_vec((ds.len(), 1), ds.to_vec()).unwrap());
+    let de = tape.var(Array2::from_shape_vec((de.len(), 1), de.to_vec()).unwrap());
+    let g = tape.var(g.to_owned());
+    let l = loss(&ds, &de, &g);
+    let [cs, ce, cg] = grad(&[&l], &[&ds, &de, &g], false).unwrap().try_into().unwrap();
+    (cs.value().iter().copied().collect(), ce.value().iter().copied().collect(), cg.value().clone())
+}
+
+/// `max |a - b| / max |b|` (norm-wise relative error; 0 for empty arrays).
+fn rel(a: impl IntoIterator<Item = f32>, b: impl IntoIterator<Item = f32> + Clone) -> f32 {
+    if b.clone().into_iter().next().is_none() {
+        return 0.0;
+    }
+    let scale = b.clone().into_iter().fold(0.0f32, |m, v| m.max(v.abs()));
+    assert!(scale > 0.0, "reference is all zeros: the check would be vacuous");
+    a.into_iter().zip(b).fold(0.0f32, |m, (x, y)| m.max((x - y).abs())) / scale
+}
+
+/// Runs one step both ways and returns the worst relative error over `d`, `dd/dE` and every
+/// gradient.
+pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f32 {
+    // Tape: d on both sets, dd/dE with create_graph, the loss, then gradients of the weights.
+    let tape = Tape::new();
+    let params: Vec<Var<f32>> =
+        net.ws.iter().zip(&net.bs).flat_map(|(w, b)| [tape.var(w.clone()), tape.var(b.clone())]).collect();
+    let ds = net.tape_forward(&tape.constant(xs.clone()), &params);
+    let xe_var = tape.var(xe.clone());
+    let de = net.tape_forward(&xe_var, &params);
+    let [g] = grad(&[&de.sum()], &[&xe_var], true).unwrap().try_into().unwrap();
+    let l = loss(&ds, &de, &g);
+    let want = grad(&[&l], &params.iter().collect::<Vec<_>>(), false).unwrap();
+
+    let mlp = net.mlp();
+    let fwd = step_forward(&mlp, xs.view(), xe.view());
+    let (cs, ce, cg) = cotangents(loss, &fwd.d_surface, &fwd.d_eikonal, fwd.grad_eikonal.view());
+    let mut got: Vec<Array2<f32>> = want.iter().map(|w| Array2::from_elem(w.shape(), f32::NAN)).collect();
+    step_backward(&mlp, &fwd, &cs, &ce, cg.view(), &mut got);
+
+    let mut worst = rel(fwd.d_surface.iter().copied(), ds.value().iter().copied())
+        .max(rel(fwd.d_eikonal.iter().copied(), de.value().iter().copied()))
+        .max(rel(fwd.grad_eikonal.iter().copied(), g.value().iter().copied()));
+    for (got, want) in got.iter().zip(&want) {
+        assert!(got.iter().all(|v| v.is_finite()), "non-finite gradient (an entry left unwritten?)");
+        worst = worst.max(rel(got.iter().copied(), want.value().iter().copied()));
+    }
+    worst
+}
+
+/// Both losses, with and without skips, on row counts that straddle the chunk (256 rows),
+/// the GEMM's 12-row tiles and an uneven split over parts; also a single layer.
+pub fn run_all(tol: f32) {
+    let f = 7;
+    let mut rng = Rng::new(3);
+    let cases: [(&[usize], &[usize]); 4] =
+        [(&[37, 45, 33], &[]), (&[37, 45, 33], &[2]), (&[29, 31], &[1, 2]), (&[], &[])];
+    for (hidden, skips) in cases {
+        let net = Net::new(&mut rng, f, hidden, skips);
+        for (ns, ne) in [(300, 277), (1, 13), (0, 5)] {
+            let xs = rng.array((ns, f), -1.0, 1.0);
+            let xe = rng.array((ne, f), -1.0, 1.0);
+            let lin = linear_loss(
+                rng.array((ns, 1), -1.0, 1.0),
+                rng.array((ne, 1), -1.0, 1.0),
+                rng.array((ne, f), -1.0, 1.0),
+            );
+            let sdf = sdf_loss(rng.array((f, 3), -1.0, 1.0));
+            for (name, loss) in [("linear", &lin), ("sdf", &sdf)] {
+                if ns == 0 && name == "sdf" {
+                    continue; // mean over no surface rows is NaN on the tape.
+                }
+                let err = compare(&net, &xs, &xe, loss.as_ref());
+                eprintln!("hidden {hidden:?} skips {skips:?} rows {ns}+{ne} {name}: rel err {err:.2e}");
+                assert!(
+                    err <= tol,
+                    "hidden {hidden:?} skips {skips:?} rows {ns}+{ne} {name}: rel err {err:e} > {tol:e}"
+                );
+            }
+        }
+    }
+}
