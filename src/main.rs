@@ -2,17 +2,20 @@
 //! --config-name=NAME key=value ...` did, dispatching on the config's `type`.
 
 mod config;
+mod points_job;
 mod render_job;
 
 use anyhow::{Result, bail};
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Neural surface rendering: sphere tracing, neural SDFs and VolSDF from YAML configs.
 #[derive(Parser, Debug)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// Config to run: `configs/NAME.yaml`, or the built-in config of that name.
     #[arg(long, default_value = "torus")]
     config_name: String,
@@ -26,17 +29,78 @@ struct Cli {
     overrides: Vec<String>,
 }
 
+/// Commands on a trained network's checkpoint (without one, `nsr` runs the config).
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Marching cubes of a checkpoint's network, written as PLY with normals.
+    Mesh {
+        /// Checkpoint directory (or its checkpoint.json).
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Samples per axis of the grid over the surface box.
+        #[arg(long, default_value_t = 256)]
+        resolution: usize,
+        /// The PLY file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Write ASCII PLY instead of binary.
+        #[arg(long)]
+        ascii: bool,
+    },
+    /// Chamfer distance (SPEC section 4) between a checkpoint's mesh and a point file, printed and saved as JSON.
+    Eval {
+        /// Checkpoint directory (or its checkpoint.json).
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Reference points (.npz, .npy, .ply, .xyz).
+        #[arg(long)]
+        points: PathBuf,
+        /// Array name in an .npz.
+        #[arg(long, default_value = "verts")]
+        key: String,
+        /// First reference point used (1 with --every 2 gives the held-out verts[1::2]).
+        #[arg(long, default_value_t = 0)]
+        start: usize,
+        /// Use every this many reference points.
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+        /// Marching-cubes resolution (SPEC W3: 128).
+        #[arg(long, default_value_t = 128)]
+        resolution: usize,
+        /// Where the JSON goes.
+        #[arg(long, default_value = "eval.json")]
+        json: PathBuf,
+    },
+}
+
 fn run(cli: &Cli) -> Result<()> {
+    match &cli.command {
+        Some(Command::Mesh { checkpoint, resolution, out, ascii }) => {
+            return points_job::mesh(checkpoint, *resolution, out, *ascii);
+        }
+        Some(Command::Eval { checkpoint, points, key, start, every, resolution, json }) => {
+            let options = points_job::EvalOptions {
+                key: key.clone(),
+                start: *start,
+                every: *every,
+                resolution: *resolution,
+                json: json.clone(),
+            };
+            return points_job::eval(checkpoint, points, &options);
+        }
+        None => {}
+    }
     let tree = config::load(&cli.config_dir, &cli.config_name, &cli.overrides)?;
     let source = format!("config `{}`", cli.config_name);
     let kind = match tree.get("type") {
         Some(serde_yaml_ng::Value::String(s)) => s.clone(),
         Some(_) => bail!("{source}: key `type`: expected a string such as render"),
-        None => bail!("{source}: missing key `type` (expected render)"),
+        None => bail!("{source}: missing key `type` (expected render or train_points)"),
     };
     match kind.as_str() {
         "render" => render_job::run(config::parse(tree, &source)?, &cli.out),
-        other => bail!("{source}: key `type`: unknown job `{other}`, expected render"),
+        "train_points" => points_job::run(config::parse(tree, &source)?, &cli.out),
+        other => bail!("{source}: key `type`: unknown job `{other}`, expected render or train_points"),
     }
 }
 

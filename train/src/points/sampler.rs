@@ -4,17 +4,16 @@ use nsr_autodiff::ndarray::Array2;
 use nsr_sdf::{Aabb, Vec3};
 use rand::Rng;
 use rand::seq::SliceRandom;
-use rand_pcg::Pcg64;
 
 /// Uniform points in `bounds` as an `n x 3` array.
-pub fn uniform_points(rng: &mut Pcg64, bounds: &Aabb, n: usize) -> Array2<f32> {
+pub fn uniform_points<R: Rng + ?Sized>(rng: &mut R, bounds: &Aabb, n: usize) -> Array2<f32> {
     let (lo, hi) = (bounds.min, bounds.max);
     Array2::from_shape_fn((n, 3), |(_, j)| rng.random_range(lo[j]..=hi[j]))
 }
 
 /// The cloud points of each batch of an epoch: a fresh permutation split into `batch`-sized pieces (the last may
 /// be smaller), so every point is used once per epoch as the course's loader did.
-pub fn epoch_batches(rng: &mut Pcg64, n: usize, batch: usize) -> Vec<Vec<u32>> {
+pub fn epoch_batches<R: Rng + ?Sized>(rng: &mut R, n: usize, batch: usize) -> Vec<Vec<u32>> {
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.shuffle(rng);
     order.chunks(batch.max(1)).map(<[u32]>::to_vec).collect()
@@ -29,6 +28,7 @@ pub fn gather(points: &[Vec3], idx: &[u32]) -> Array2<f32> {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+    use rand_pcg::Pcg64;
 
     #[test]
     fn every_point_once_per_epoch_and_in_bounds() {

@@ -19,7 +19,8 @@ use nsr_render::TraceSettings;
 use nsr_render::mesh::{MarchingCubes, Mesh, PlyFormat, save_ply};
 use nsr_sdf::{Aabb, Vec3};
 use rand::SeedableRng;
-use rand_pcg::Pcg64;
+/// The run's generator: PCG-32, whose 64-bit state and stream serialise to JSON exactly (Pcg64's u128 do not).
+type RunRng = rand_pcg::Pcg32;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -106,7 +107,7 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
 
     render_cloud(&clouds.train.points, w, h, &out.join("part_2_input.gif"))?;
 
-    let mut rng = Pcg64::seed_from_u64(cfg.seed);
+    let mut rng = RunRng::seed_from_u64(cfg.seed);
     let mut net = SdfNetwork::new(cfg.implicit_function.network(), t.init, &mut rng)?;
     let mut adam = Adam::new(t.lr);
     let mut run = SavedRun {
@@ -239,7 +240,7 @@ fn save(
     run: &SavedRun,
     net: &SdfNetwork,
     adam: &Adam<f32>,
-    rng: &Pcg64,
+    rng: &RunRng,
     epoch: u64,
     steps: u64,
 ) -> Result<()> {
