@@ -7,11 +7,16 @@
 //! gradients of the total with respect to all weights, then one `autodiff::optim::Adam` update
 //! (lr 1e-4).
 //!
-//! `cargo bench -p nsr-autodiff --bench w2`
+//! Group `fused`: the same step on the hand-scheduled path ([`fused::step_forward`] and
+//! [`fused::step_backward`]) minus the encoding (features precomputed; the eikonal term on
+//! `dd/dE` directly), with the tape's full step measured beside it in the same run. Its
+//! throughput counts the step's GEMM FLOPs (7 passes of 4096 rows through the network).
+//!
+//! `cargo bench -p nsr-autodiff --bench w2` (`-- fused/` for the fused group alone)
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ndarray::Array2;
-use nsr_autodiff::fused::{self, Dense};
+use nsr_autodiff::fused::{self, Dense, ReluMlp};
 use nsr_autodiff::optim::Adam;
 use nsr_autodiff::{ParamSet, Tape, Var, concat, grad};
 use std::hint::black_box;
@@ -85,6 +90,42 @@ fn step(ps: &mut ParamSet<f32>, adam: &mut Adam<f32>, surface: &Array2<f32>, ran
     loss.item()
 }
 
+/// One fused step: forward, the points loss's cotangents by hand, backward, Adam.
+fn fused_step(
+    ps: &mut ParamSet<f32>,
+    adam: &mut Adam<f32>,
+    es: &Array2<f32>,
+    ee: &Array2<f32>,
+    grads: &mut [Array2<f32>],
+) -> f32 {
+    let mlp = ReluMlp {
+        layers: (0..=LAYERS)
+            .map(|l| (ps.at(2 * l).value().view(), ps.at(2 * l + 1).value().as_slice().unwrap()))
+            .collect(),
+        skips: &[],
+    };
+    let fwd = fused::step_forward(&mlp, es.view(), ee.view());
+    let (ns, ne) = (fwd.d_surface.len() as f32, fwd.d_eikonal.len() as f32);
+    // d/dd of mean |d|, of 0.1 mean exp(-100 |d|), and of 0.02 mean | |G| - 1 | with respect to G.
+    let cs: Vec<f32> = fwd.d_surface.iter().map(|d| d.signum() / ns).collect();
+    let ce: Vec<f32> = fwd.d_eikonal.iter().map(|d| -10.0 * (-100.0 * d.abs()).exp() * d.signum() / ne).collect();
+    let mut cg = fwd.grad_eikonal.clone();
+    let mut loss = 0.0;
+    for mut row in cg.rows_mut() {
+        let norm = row.dot(&row).sqrt();
+        loss += (norm - 1.0).abs();
+        let k = 0.02 * (norm - 1.0).signum() / (ne * norm.max(1e-12));
+        row.map_inplace(|g| *g *= k);
+    }
+    fused::step_backward(&mlp, &fwd, &cs, &ce, cg.view(), grads);
+    drop(mlp);
+    for (p, g) in ps.iter_mut().zip(grads.iter()) {
+        p.grad_mut().assign(g);
+    }
+    adam.step(ps);
+    loss
+}
+
 fn bench(c: &mut Criterion) {
     let mut rng = Rng(0x5EED);
     let mut ps = model(&mut rng);
@@ -94,6 +135,23 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("w2");
     group.sample_size(20);
     group.bench_function("points_step", |b| b.iter(|| black_box(step(&mut ps, &mut adam, &surface, &random))));
+    group.finish();
+
+    let features = |x: &Array2<f32>| {
+        let tape = Tape::<f32>::new();
+        tape.no_grad(|| encode(&tape.constant(x.clone())).value().clone())
+    };
+    let (es, ee) = (features(&surface), features(&random));
+    let mut grads: Vec<Array2<f32>> = ps.iter().map(|p| Array2::zeros(p.value().dim())).collect();
+    let widths: Vec<usize> = ps.iter().step_by(2).map(|p| p.value().nrows() * p.value().ncols()).collect();
+    let flops = 7 * BATCH * 2 * widths.iter().sum::<usize>();
+    let mut group = c.benchmark_group("fused");
+    group.sample_size(20);
+    group.throughput(Throughput::Elements(flops as u64));
+    group.bench_function("mlp_step_4096", |b| {
+        b.iter(|| black_box(fused_step(&mut ps, &mut adam, &es, &ee, &mut grads)))
+    });
+    group.bench_function("tape_step_4096", |b| b.iter(|| black_box(step(&mut ps, &mut adam, &surface, &random))));
     group.finish();
 
     let n = 131072;

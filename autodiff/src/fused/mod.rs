@@ -9,6 +9,8 @@
 //! `tests/fused_train.rs`).
 
 mod forward;
+#[cfg(target_arch = "x86_64")]
+mod kernel;
 mod net;
 mod rows;
 mod train;

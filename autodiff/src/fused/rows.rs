@@ -1,38 +1,87 @@
-//! Row-block primitives of the fused training step: single-threaded GEMM dispatch (the
-//! caller already splits rows over the cores), views into saved row-major buffers, and the
+//! Row-block primitives of the fused training step: single-threaded products (the caller
+//! already splits rows over the cores), views into saved row-major buffers, and the
 //! elementwise passes between GEMMs.
 
+#[cfg(target_arch = "x86_64")]
+use super::kernel::Packed;
 use crate::gemm::{self, Kernel};
-use ndarray::{ArrayView2, ArrayViewMut2, ShapeBuilder};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, ShapeBuilder};
 use std::ops::Range;
 
-/// `C = A B + beta C`, then `act(C + bias)`, on the calling thread with `kernel`.
+/// What a product does to each finished tile, in this order (folded into the AVX-512
+/// kernel's epilogue, separate passes on the portable path).
+#[derive(Clone, Copy, Default)]
+pub(super) struct Epilogue<'a> {
+    /// Add the existing C (`C += A B`).
+    pub accumulate: bool,
+    /// Add this row (length n).
+    pub bias: Option<&'a [f32]>,
+    /// `max(., 0)`.
+    pub relu: bool,
+    /// Zero where this `m x n` array is not > 0 (a saved ReLU output; NaN counts as not).
+    pub mask: Option<ArrayView2<'a, f32>>,
+}
+
+/// A weight matrix in the forms the kernels want: as is, and packed for AVX-512 (once per
+/// step, not once per chunk).
+pub(super) struct Operand {
+    view: Array2<f32>,
+    #[cfg(target_arch = "x86_64")]
+    packed: Option<Packed>,
+}
+
+impl Operand {
+    pub fn new(kernel: Kernel, b: ArrayView2<'_, f32>) -> Operand {
+        #[cfg(target_arch = "x86_64")]
+        let packed = (kernel == Kernel::Avx512).then(|| Packed::new(b));
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = kernel;
+        Operand {
+            view: b.as_standard_layout().into_owned(),
+            #[cfg(target_arch = "x86_64")]
+            packed,
+        }
+    }
+}
+
+/// `C = epi(A B)` on the calling thread (the caller splits rows over the cores).
 ///
 /// # Panics
-/// If `kernel` is AVX-512 on a CPU without it, the shapes disagree, or a bias comes with a
-/// nonzero `beta` on the portable path.
-pub(super) fn gemm(
+/// If shapes disagree, or `b` was not packed for an AVX-512 `kernel`.
+pub(super) fn times(
     kernel: Kernel,
     a: ArrayView2<'_, f32>,
-    b: ArrayView2<'_, f32>,
-    beta: f32,
-    c: ArrayViewMut2<'_, f32>,
-    bias: Option<&[f32]>,
-    relu: bool,
+    b: &Operand,
+    mut c: ArrayViewMut2<'_, f32>,
+    epi: Epilogue<'_>,
 ) {
     match kernel {
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 => gemm::avx512::sgemm_ex(1.0, a, b, beta, c, gemm::avx512::Epilogue { bias, relu }, false),
-        _ => match bias {
-            Some(bias) => {
-                assert_eq!(beta, 0.0, "portable bias epilogue overwrites C");
-                gemm::gemm_bias_act_portable(a, b, bias, relu, c)
+        Kernel::Avx512 => super::kernel::rows_packed(a, b.packed.as_ref().expect("packed for AVX-512"), c, epi),
+        _ => {
+            match epi.bias {
+                Some(bias) => {
+                    assert!(!epi.accumulate, "portable bias epilogue overwrites C");
+                    gemm::gemm_bias_act_portable(a, b.view.view(), bias, epi.relu, c.view_mut());
+                }
+                None => {
+                    assert!(!epi.relu, "portable ReLU needs a bias");
+                    gemm::sgemm_portable(1.0, a, b.view.view(), if epi.accumulate { 1.0 } else { 0.0 }, c.view_mut());
+                }
             }
-            None => {
-                assert!(!relu, "portable ReLU needs a bias");
-                gemm::sgemm_portable(1.0, a, b, beta, c)
+            if let Some(h) = epi.mask {
+                mask(c, h);
             }
-        },
+        }
+    }
+}
+
+/// `C += P^T U` on the calling thread (weight gradients: P is `rows x in`, U `rows x out`).
+pub(super) fn at_b(kernel: Kernel, p: ArrayView2<'_, f32>, u: ArrayView2<'_, f32>, c: ArrayViewMut2<'_, f32>) {
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => super::kernel::at_b(p, u, c),
+        _ => gemm::sgemm_portable(1.0, p.t(), u, 1.0, c),
     }
 }
 
@@ -56,64 +105,102 @@ pub(super) fn view_mut(buf: &mut [f32], stride: usize, rows: Range<usize>, width
         .expect("saved buffer holds these rows")
 }
 
-/// The ReLU mask: `g = [h > 0] g` (h the layer's output, whose sign is its pre-activation's).
-pub(super) fn mask(mut g: ArrayViewMut2<'_, f32>, h: ArrayView2<'_, f32>) {
-    debug_assert_eq!(g.dim(), h.dim());
-    for (mut g, h) in g.rows_mut().into_iter().zip(h.rows()) {
-        let (g, h) = (g.as_slice_mut().expect("unit column stride"), h.as_slice().expect("unit column stride"));
-        for (g, &h) in g.iter_mut().zip(h) {
-            if h <= 0.0 || h.is_nan() {
-                *g = 0.0;
+/// Runs `$body` compiled for AVX-512 when the CPU has it (the crate's baseline is SSE2, where
+/// LLVM turns these loops into scalar conditional stores), else as is.
+macro_rules! simd {
+    ($(#[$meta:meta])* $name:ident ( $($arg:ident : $ty:ty),* ) $(-> $ret:ty)? $body:block) => {
+        $(#[$meta])*
+        pub(super) fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $(-> $ret)? $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx2,fma")]
+                unsafe fn wide($($arg: $ty),*) $(-> $ret)? {
+                    body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU has the features `wide` was compiled for.
+                    return unsafe { wide($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
+}
+
+simd! {
+    /// The ReLU mask: `g = [h > 0] g` (h the layer's output, whose sign is its pre-activation's;
+    /// NaN counts as inactive, as in the GEMM epilogue).
+    mask(g: ArrayViewMut2<'_, f32>, h: ArrayView2<'_, f32>) {
+        let mut g = g;
+        debug_assert_eq!(g.dim(), h.dim());
+        for (mut g, h) in g.rows_mut().into_iter().zip(h.rows()) {
+            let (g, h) = (g.as_slice_mut().expect("unit column stride"), h.as_slice().expect("unit column stride"));
+            for (g, &h) in g.iter_mut().zip(h) {
+                *g = if h > 0.0 { *g } else { 0.0 };
             }
         }
     }
 }
 
-/// `out[i, j] = [h[i, j] > 0] s_i w_j`: the output layer's backward through the last ReLU.
-pub(super) fn outer_masked(
-    mut out: ArrayViewMut2<'_, f32>,
-    s: impl Fn(usize) -> f32,
-    w: &[f32],
-    h: ArrayView2<'_, f32>,
-) {
-    for (i, (mut o, h)) in out.rows_mut().into_iter().zip(h.rows()).enumerate() {
-        let si = s(i);
-        let (o, h) = (o.as_slice_mut().expect("unit column stride"), h.as_slice().expect("unit column stride"));
-        for ((o, &h), &w) in o.iter_mut().zip(h).zip(w) {
-            *o = if h > 0.0 { si * w } else { 0.0 };
+simd! {
+    /// `out[i, j] = [h[i, j] > 0] s_i w_j`: the output layer's backward through the last ReLU
+    /// (`s = 1` when `None`).
+    outer_masked(out: ArrayViewMut2<'_, f32>, s: Option<&[f32]>, w: &[f32], h: ArrayView2<'_, f32>) {
+        let mut out = out;
+        for (i, (mut o, h)) in out.rows_mut().into_iter().zip(h.rows()).enumerate() {
+            let si = s.map_or(1.0, |s| s[i]);
+            let (o, h) = (o.as_slice_mut().expect("unit column stride"), h.as_slice().expect("unit column stride"));
+            for ((o, &h), &w) in o.iter_mut().zip(h).zip(w) {
+                *o = if h > 0.0 { si * w } else { 0.0 };
+            }
         }
     }
 }
 
-/// `y += alpha x`.
-#[inline]
-pub(super) fn axpy(y: &mut [f32], alpha: f32, x: &[f32]) {
-    for (y, &x) in y.iter_mut().zip(x) {
-        *y += alpha * x;
-    }
-}
-
-/// `acc += sum_i s_i a[i, ..]` (a weighted column sum; `s = 1` when `None`).
-pub(super) fn weighted_colsum(acc: &mut [f32], a: ArrayView2<'_, f32>, s: Option<&[f32]>) {
-    for (i, row) in a.rows().into_iter().enumerate() {
-        axpy(acc, s.map_or(1.0, |s| s[i]), row.as_slice().expect("unit column stride"));
-    }
-}
-
-/// `x . y`, in 16 independent lanes so it vectorises.
-#[inline]
-pub(super) fn dot(x: &[f32], y: &[f32]) -> f32 {
-    const LANES: usize = 16;
-    debug_assert_eq!(x.len(), y.len());
-    let mut acc = [0.0f32; LANES];
-    let (xc, yc) = (x.chunks_exact(LANES), y.chunks_exact(LANES));
-    let tail: f32 = xc.remainder().iter().zip(yc.remainder()).map(|(a, b)| a * b).sum();
-    for (a, b) in xc.zip(yc) {
-        for k in 0..LANES {
-            acc[k] += a[k] * b[k];
+simd! {
+    /// `g[i, ..] += s_i a[i, ..]` (same shapes, unit column strides).
+    add_scaled_rows(g: ArrayViewMut2<'_, f32>, s: &[f32], a: ArrayView2<'_, f32>) {
+        let mut g = g;
+        for ((mut g, a), &si) in g.rows_mut().into_iter().zip(a.rows()).zip(s) {
+            let (g, a) = (g.as_slice_mut().expect("unit column stride"), a.as_slice().expect("unit column stride"));
+            for (g, &a) in g.iter_mut().zip(a) {
+                *g += si * a;
+            }
         }
     }
-    acc.iter().sum::<f32>() + tail
+}
+
+simd! {
+    /// `acc += sum_i s_i a[i, ..]` (a weighted column sum; `s = 1` when `None`).
+    weighted_colsum(acc: &mut [f32], a: ArrayView2<'_, f32>, s: Option<&[f32]>) {
+        for (i, row) in a.rows().into_iter().enumerate() {
+            let si = s.map_or(1.0, |s| s[i]);
+            for (y, &x) in acc.iter_mut().zip(row.as_slice().expect("unit column stride")) {
+                *y += si * x;
+            }
+        }
+    }
+}
+
+simd! {
+    /// `d_i = a[i, ..] . w + b`, in 16 independent lanes per row so it vectorises.
+    matvec(d: &mut [f32], a: ArrayView2<'_, f32>, w: &[f32], b: f32) {
+        const LANES: usize = 16;
+        for (d, row) in d.iter_mut().zip(a.rows()) {
+            let x = row.as_slice().expect("unit column stride");
+            let mut acc = [0.0f32; LANES];
+            let (xc, wc) = (x.chunks_exact(LANES), w.chunks_exact(LANES));
+            let tail: f32 = xc.remainder().iter().zip(wc.remainder()).map(|(a, b)| a * b).sum();
+            for (a, w) in xc.zip(wc) {
+                for k in 0..LANES {
+                    acc[k] += a[k] * w[k];
+                }
+            }
+            *d = acc.iter().sum::<f32>() + tail + b;
+        }
+    }
 }
 
 /// Copies `src` into `dst` (same shape; any layout, a memcpy per row when contiguous).

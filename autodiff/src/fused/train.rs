@@ -19,7 +19,9 @@
 //! [`StepForward`] returns its parts to when dropped), so a step faults in no fresh pages.
 
 use super::net::{Plan, ReluMlp};
-use super::rows::{axpy, copy, dot, gemm, mask, outer_masked, view, view_mut, weighted_colsum};
+use super::rows::{
+    Epilogue, Operand, add_scaled_rows, at_b, copy, matvec, outer_masked, times, view, view_mut, weighted_colsum,
+};
 use crate::ftz::FtzGuard;
 use crate::gemm::{self, Kernel};
 use ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, s};
@@ -148,19 +150,30 @@ impl Scratch {
     }
 }
 
-/// Weights in the layouts the passes want.
+/// Weights in the forms the passes want, prepared once per call.
 struct Weights {
-    /// `W_l^T`, row-major (the input-gradient and delta GEMMs' B operand, packed contiguously).
-    t: Vec<Array2<f32>>,
+    /// `W_l` of each hidden layer (forward and the `v` pass).
+    w: Vec<Operand>,
+    /// `W_l^T[.., hidden]` of each layer `l >= 1` (`u` and delta passes; `None` at 0).
+    back: Vec<Option<Operand>>,
+    /// `W_l^T[.., features]`: all of `W_0^T`, and the feature rows' part at skip layers.
+    feat: Vec<Option<Operand>>,
     /// The output layer's weight column.
     last: Vec<f32>,
 }
 
 impl Weights {
-    fn new(mlp: &ReluMlp<'_>) -> Weights {
-        let t = mlp.layers.iter().map(|(w, _)| w.t().as_standard_layout().into_owned()).collect();
-        let last = mlp.layers.last().expect("checked by Plan").0.column(0).to_vec();
-        Weights { t, last }
+    fn new(kernel: Kernel, plan: &Plan, mlp: &ReluMlp<'_>) -> Weights {
+        let nl = plan.layers();
+        let w = mlp.layers[..nl - 1].iter().map(|(w, _)| Operand::new(kernel, w.view())).collect();
+        let (mut back, mut feat) = (Vec::new(), Vec::new());
+        for (l, (w, _)) in mlp.layers.iter().enumerate().take(nl - 1) {
+            let hp = if l == 0 { 0 } else { plan.outs[l - 1] };
+            back.push((l > 0).then(|| Operand::new(kernel, w.t().slice(s![.., ..hp]))));
+            feat.push((l == 0 || plan.skip[l]).then(|| Operand::new(kernel, w.t().slice(s![.., hp..]))));
+        }
+        let last = mlp.layers[nl - 1].0.column(0).to_vec();
+        Weights { w, back, feat, last }
     }
 }
 
@@ -188,7 +201,7 @@ pub fn step_forward_with(
     assert_eq!(eikonal.ncols(), f, "surface and eikonal rows differ in width");
     let plan = Plan::new(mlp, f);
     let (ns, ne) = (surface.nrows(), eikonal.nrows());
-    let wts = Weights::new(mlp);
+    let wts = Weights::new(kernel, &plan, mlp);
     let ranges = partition(ns, ne);
     let mut parts: Vec<Part> = {
         let mut pool = lock(&POOL);
@@ -241,15 +254,15 @@ pub fn step_backward(
         assert_eq!(grads[2 * l].dim(), (plan.ins[l], plan.outs[l]), "layer {l}: weight gradient shape");
         assert_eq!(grads[2 * l + 1].dim(), (1, plan.outs[l]), "layer {l}: bias gradient shape");
     }
-    let wts = Weights::new(mlp);
     let kernel = saved.kernel;
+    let wts = Weights::new(kernel, plan, mlp);
     run(saved.parts.iter().collect(), |part| {
         let mut sc = lock(&part.scratch);
         sc.prepare(plan);
         let cs = &cot_d_surface[part.surface.clone()];
         let ce = &cot_d_eikonal[part.eikonal.clone()];
         let cg = cot_grad_eikonal.slice(s![part.eikonal.clone(), ..]);
-        backward_part(kernel, plan, mlp, &wts, part, &mut sc, cs, ce, cg);
+        backward_part(kernel, plan, &wts, part, &mut sc, cs, ce, cg);
     });
     for (l, pair) in grads.chunks_exact_mut(2).enumerate() {
         let [gw, gb] = pair else { unreachable!("chunks of two") };
@@ -272,7 +285,7 @@ fn partition(ns: usize, ne: usize) -> Vec<(Range<usize>, Range<usize>)> {
     (0..parts).map(|p| ((p * cs).min(ns)..((p + 1) * cs).min(ns), (p * ce).min(ne)..((p + 1) * ce).min(ne))).collect()
 }
 
-fn split_slice<'a>(mut rest: &'a mut [f32], lens: impl Iterator<Item = usize>) -> Vec<&'a mut [f32]> {
+fn split_slice(mut rest: &mut [f32], lens: impl Iterator<Item = usize>) -> Vec<&mut [f32]> {
     lens.map(|n| {
         let (head, tail) = std::mem::take(&mut rest).split_at_mut(n);
         rest = tail;
@@ -348,7 +361,7 @@ fn forward_rows(
     d: &mut [f32],
 ) {
     let (nl, f) = (plan.layers(), plan.features);
-    for (l, &(w, b)) in mlp.layers.iter().enumerate() {
+    for (l, &(_, b)) in mlp.layers.iter().enumerate() {
         let (done, rest) = h.split_at_mut(l);
         let a = if l == 0 {
             view(x, f, rows.clone(), f)
@@ -357,15 +370,14 @@ fn forward_rows(
         };
         if l + 1 < nl {
             let (out, st) = (&mut rest[0], plan.stride(l));
-            gemm(kernel, a, w, 0.0, view_mut(out, st, rows.clone(), plan.outs[l]), Some(b), true);
+            let epi = Epilogue { bias: Some(b), relu: true, ..Epilogue::default() };
+            times(kernel, a, &wts.w[l], view_mut(out, st, rows.clone(), plan.outs[l]), epi);
             if plan.skip[l + 1] {
                 let dst = view_mut(out, st, rows.clone(), st);
                 copy(dst.slice_move(s![.., plan.outs[l]..]), view(x, f, rows.clone(), f));
             }
         } else {
-            for (d, row) in d.iter_mut().zip(a.rows()) {
-                *d = dot(row.as_slice().expect("unit column stride"), &wts.last) + b[0];
-            }
+            matvec(d, a, &wts.last, b[0]);
         }
     }
 }
@@ -392,26 +404,24 @@ fn input_grad_rows(
     let top = nl - 2;
     let ht = plan.outs[top];
     let m = view(&h[top], plan.stride(top), hrows.clone(), ht);
-    outer_masked(view_mut(&mut u[top], ht, urows.clone(), ht), |_| 1.0, &wl[..ht], m);
+    outer_masked(view_mut(&mut u[top], ht, urows.clone(), ht), None, &wl[..ht], m);
     if plan.skip[nl - 1] {
         ge.rows_mut().into_iter().for_each(|mut r| r.assign(&ArrayView1::from(&wl[ht..])));
     } else {
         ge.fill(0.0);
     }
+    let add = Epilogue { accumulate: true, ..Epilogue::default() };
     for l in (0..nl - 1).rev() {
-        let wt = wts.t[l].view();
         let (lower, upper) = u.split_at_mut(l);
         let ul = view(&upper[0], plan.outs[l], urows.clone(), plan.outs[l]);
-        if l == 0 {
-            gemm(kernel, ul, wt, 1.0, ge.view_mut(), None, false);
-        } else {
+        if let Some(feat) = &wts.feat[l] {
+            times(kernel, ul, feat, ge.view_mut(), add);
+        }
+        if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
-            if plan.skip[l] {
-                gemm(kernel, ul, wt.slice(s![.., hp..]), 1.0, ge.view_mut(), None, false);
-            }
-            let mut below = view_mut(&mut lower[l - 1], hp, urows.clone(), hp);
-            gemm(kernel, ul, wt.slice(s![.., ..hp]), 0.0, below.view_mut(), None, false);
-            mask(below, view(&h[l - 1], plan.stride(l - 1), hrows.clone(), hp));
+            let m = view(&h[l - 1], plan.stride(l - 1), hrows.clone(), hp);
+            let epi = Epilogue { mask: Some(m), ..Epilogue::default() };
+            times(kernel, ul, back, view_mut(&mut lower[l - 1], hp, urows.clone(), hp), epi);
         }
     }
 }
@@ -420,7 +430,6 @@ fn input_grad_rows(
 fn backward_part(
     kernel: Kernel,
     plan: &Plan,
-    mlp: &ReluMlp<'_>,
     wts: &Weights,
     part: &Part,
     sc: &mut Scratch,
@@ -434,7 +443,7 @@ fn backward_part(
     }
     for c in chunks(part.eikonal.len()) {
         let rows = ns + c.start..ns + c.end;
-        eikonal_rows(kernel, plan, mlp, part, sc, rows, c.clone(), &ce[c.clone()], cg.slice(s![c, ..]));
+        eikonal_rows(kernel, plan, wts, part, sc, rows, c.clone(), &ce[c.clone()], cg.slice(s![c, ..]));
     }
 }
 
@@ -458,17 +467,17 @@ fn surface_rows(
     }
     let ht = plan.outs[nl - 2];
     let m = view(&part.h[nl - 2], plan.stride(nl - 2), rows.clone(), ht);
-    outer_masked(view_mut(ping, ht, 0..n, ht), |i| s[i], &wts.last[..ht], m);
+    outer_masked(view_mut(ping, ht, 0..n, ht), Some(s), &wts.last[..ht], m);
     for l in (0..nl - 1).rev() {
         let (o, i) = (plan.outs[l], plan.ins[l]);
         let delta = view(ping, o, 0..n, o);
-        gemm(kernel, part.input(plan, l, rows.clone()).t(), delta, 1.0, view_mut(&mut gw[l], o, 0..i, o), None, false);
+        at_b(kernel, part.input(plan, l, rows.clone()), delta, view_mut(&mut gw[l], o, 0..i, o));
         weighted_colsum(&mut gb[l], delta, None);
-        if l > 0 {
+        if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
-            let mut below = view_mut(pong, hp, 0..n, hp);
-            gemm(kernel, delta, wts.t[l].slice(s![.., ..hp]), 0.0, below.view_mut(), None, false);
-            mask(below, view(&part.h[l - 1], plan.stride(l - 1), rows.clone(), hp));
+            let m = view(&part.h[l - 1], plan.stride(l - 1), rows.clone(), hp);
+            let epi = Epilogue { mask: Some(m), ..Epilogue::default() };
+            times(kernel, delta, back, view_mut(pong, hp, 0..n, hp), epi);
             std::mem::swap(ping, pong);
         }
     }
@@ -480,7 +489,7 @@ fn surface_rows(
 fn eikonal_rows(
     kernel: Kernel,
     plan: &Plan,
-    mlp: &ReluMlp<'_>,
+    wts: &Weights,
     part: &Part,
     sc: &mut Scratch,
     hrows: Range<usize>,
@@ -495,23 +504,19 @@ fn eikonal_rows(
         let gin = plan.ins[l];
         if l + 1 < nl {
             let (o, st) = (plan.outs[l], plan.stride(l));
-            let mut v = view_mut(pong, st, 0..n, o);
-            gemm(kernel, view(ping, gin, 0..n, gin), mlp.layers[l].0, 0.0, v.view_mut(), None, false);
-            mask(v, view(&part.h[l], st, hrows.clone(), o));
+            let epi = Epilogue { mask: Some(view(&part.h[l], st, hrows.clone(), o)), ..Epilogue::default() };
+            times(kernel, view(ping, gin, 0..n, gin), &wts.w[l], view_mut(pong, st, 0..n, o), epi);
             if plan.skip[l + 1] {
                 copy(view_mut(pong, st, 0..n, st).slice_move(s![.., o..]), cg);
             }
         }
         let a = part.input(plan, l, hrows.clone());
-        let mut g = view_mut(ping, gin, 0..n, gin);
-        for ((mut gr, ar), &si) in g.rows_mut().into_iter().zip(a.rows()).zip(s) {
-            axpy(gr.as_slice_mut().expect("unit column stride"), si, ar.as_slice().expect("unit column stride"));
-        }
+        add_scaled_rows(view_mut(ping, gin, 0..n, gin), s, a);
         let p = view(ping, gin, 0..n, gin);
         if l + 1 < nl {
             let o = plan.outs[l];
             let ul = view(&part.u[l], o, urows.clone(), o);
-            gemm(kernel, p.t(), ul, 1.0, view_mut(&mut gw[l], o, 0..gin, o), None, false);
+            at_b(kernel, p, ul, view_mut(&mut gw[l], o, 0..gin, o));
             weighted_colsum(&mut gb[l], ul, Some(s));
         } else {
             weighted_colsum(&mut gw[l], p, None);
