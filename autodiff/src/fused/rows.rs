@@ -25,7 +25,8 @@ pub(super) struct Epilogue<'a> {
 /// A weight matrix in the forms the kernels want: as is, and packed for AVX-512 (once per
 /// step, not once per chunk).
 pub(super) struct Operand {
-    view: Array2<f32>,
+    /// Row-major copy, for the portable path only.
+    view: Option<Array2<f32>>,
     #[cfg(target_arch = "x86_64")]
     packed: Option<Packed>,
 }
@@ -33,14 +34,19 @@ pub(super) struct Operand {
 impl Operand {
     pub fn new(kernel: Kernel, b: ArrayView2<'_, f32>) -> Operand {
         #[cfg(target_arch = "x86_64")]
-        let packed = (kernel == Kernel::Avx512).then(|| Packed::new(b));
-        #[cfg(not(target_arch = "x86_64"))]
+        if kernel == Kernel::Avx512 {
+            return Operand { view: None, packed: Some(Packed::new(b)) };
+        }
         let _ = kernel;
         Operand {
-            view: b.as_standard_layout().into_owned(),
+            view: Some(b.as_standard_layout().into_owned()),
             #[cfg(target_arch = "x86_64")]
-            packed,
+            packed: None,
         }
+    }
+
+    fn view(&self) -> ArrayView2<'_, f32> {
+        self.view.as_ref().expect("prepared for the portable kernel").view()
     }
 }
 
@@ -62,11 +68,11 @@ pub(super) fn times(
             match epi.bias {
                 Some(bias) => {
                     assert!(!epi.accumulate, "portable bias epilogue overwrites C");
-                    gemm::gemm_bias_act_portable(a, b.view.view(), bias, epi.relu, c.view_mut());
+                    gemm::gemm_bias_act_portable(a, b.view(), bias, epi.relu, c.view_mut());
                 }
                 None => {
                     assert!(!epi.relu, "portable ReLU needs a bias");
-                    gemm::sgemm_portable(1.0, a, b.view.view(), if epi.accumulate { 1.0 } else { 0.0 }, c.view_mut());
+                    gemm::sgemm_portable(1.0, a, b.view(), if epi.accumulate { 1.0 } else { 0.0 }, c.view_mut());
                 }
             }
             if let Some(h) = epi.mask {

@@ -55,6 +55,8 @@ pub struct StepForward {
 struct Saved {
     plan: Plan,
     kernel: Kernel,
+    /// The forward pass's weights, packed, reused by the backward pass.
+    wts: Weights,
     parts: Vec<Part>,
 }
 
@@ -163,14 +165,25 @@ struct Weights {
 }
 
 impl Weights {
+    /// Packs every hidden layer's three forms, layers in parallel.
     fn new(kernel: Kernel, plan: &Plan, mlp: &ReluMlp<'_>) -> Weights {
         let nl = plan.layers();
-        let w = mlp.layers[..nl - 1].iter().map(|(w, _)| Operand::new(kernel, w.view())).collect();
-        let (mut back, mut feat) = (Vec::new(), Vec::new());
-        for (l, (w, _)) in mlp.layers.iter().enumerate().take(nl - 1) {
-            let hp = if l == 0 { 0 } else { plan.outs[l - 1] };
-            back.push((l > 0).then(|| Operand::new(kernel, w.t().slice(s![.., ..hp]))));
-            feat.push((l == 0 || plan.skip[l]).then(|| Operand::new(kernel, w.t().slice(s![.., hp..]))));
+        type Forms = (Operand, Option<Operand>, Option<Operand>);
+        let forms: Vec<Forms> = (0..nl - 1)
+            .into_par_iter()
+            .map(|l| {
+                let w = mlp.layers[l].0;
+                let hp = if l == 0 { 0 } else { plan.outs[l - 1] };
+                let back = (l > 0).then(|| Operand::new(kernel, w.t().slice(s![.., ..hp])));
+                let feat = (l == 0 || plan.skip[l]).then(|| Operand::new(kernel, w.t().slice(s![.., hp..])));
+                (Operand::new(kernel, w), back, feat)
+            })
+            .collect();
+        let (mut w, mut back, mut feat) = (Vec::new(), Vec::new(), Vec::new());
+        for (a, b, c) in forms {
+            w.push(a);
+            back.push(b);
+            feat.push(c);
         }
         let last = mlp.layers[nl - 1].0.column(0).to_vec();
         Weights { w, back, feat, last }
@@ -224,7 +237,7 @@ pub fn step_forward_with(
             forward_part(kernel, &plan, mlp, &wts, part, xs, xe, ds, de, ge);
         });
     }
-    StepForward { d_surface, d_eikonal, grad_eikonal, saved: Saved { plan, kernel, parts } }
+    StepForward { d_surface, d_eikonal, grad_eikonal, saved: Saved { plan, kernel, wts, parts } }
 }
 
 /// Given cotangents `dL/dd_surface` (`N_s`), `dL/dd_eikonal` (`N_e`) and `dL/d(grad_eikonal)`
@@ -234,6 +247,8 @@ pub fn step_forward_with(
 ///
 /// # Panics
 /// If `mlp` is not shaped as in the forward pass, or a cotangent or gradient is misshapen.
+/// (`mlp` must be the network `fwd` came from; the backward pass reuses the weights the
+/// forward pass packed.)
 pub fn step_backward(
     mlp: &ReluMlp<'_>,
     fwd: &StepForward,
@@ -254,15 +269,14 @@ pub fn step_backward(
         assert_eq!(grads[2 * l].dim(), (plan.ins[l], plan.outs[l]), "layer {l}: weight gradient shape");
         assert_eq!(grads[2 * l + 1].dim(), (1, plan.outs[l]), "layer {l}: bias gradient shape");
     }
-    let kernel = saved.kernel;
-    let wts = Weights::new(kernel, plan, mlp);
+    let (kernel, wts) = (saved.kernel, &saved.wts);
     run(saved.parts.iter().collect(), |part| {
         let mut sc = lock(&part.scratch);
         sc.prepare(plan);
         let cs = &cot_d_surface[part.surface.clone()];
         let ce = &cot_d_eikonal[part.eikonal.clone()];
         let cg = cot_grad_eikonal.slice(s![part.eikonal.clone(), ..]);
-        backward_part(kernel, plan, &wts, part, &mut sc, cs, ce, cg);
+        backward_part(kernel, plan, wts, part, &mut sc, cs, ce, cg);
     });
     for (l, pair) in grads.chunks_exact_mut(2).enumerate() {
         let [gw, gb] = pair else { unreachable!("chunks of two") };
