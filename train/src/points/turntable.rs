@@ -4,7 +4,7 @@
 use crate::Result;
 use crate::model::NeuralSdf;
 use nsr_render::camera::{UpAxis, surround};
-use nsr_render::output::{to_rgb8, write_gif};
+use nsr_render::output::{to_rgb8, write_gif, write_png};
 use nsr_render::shade::shade_into;
 use nsr_render::splat::splat_points;
 use nsr_render::{Camera, Shading, TraceImage, TraceSettings, trace_into};
@@ -19,6 +19,12 @@ pub fn cameras(width: usize, height: usize) -> Result<Vec<Camera>> {
     Ok(surround(VIEWS, 3.0, 2.0, UpAxis::Y, width, height)?)
 }
 
+/// Writes the turntable as `gif` and its first frame beside it as PNG (a still for documents).
+fn write_turntable(gif: &Path, frames: &[image::RgbImage]) -> Result<()> {
+    write_gif(gif, frames, 10)?;
+    Ok(write_png(&gif.with_extension("png"), &frames[0])?)
+}
+
 /// The cloud as discs coloured by position (the course's `part_2_input.gif`).
 pub fn render_cloud(points: &[Vec3], width: usize, height: usize, gif: &Path) -> Result<()> {
     let radius = 0.004 * width.min(height) as f32;
@@ -30,7 +36,7 @@ pub fn render_cloud(points: &[Vec3], width: usize, height: usize, gif: &Path) ->
         .iter()
         .map(|c| to_rgb8(&splat_points(c, points, radius, color), width, height))
         .collect();
-    Ok(write_gif(gif, &frames, 10)?)
+    write_turntable(gif, &frames)
 }
 
 /// The learned surface by sphere tracing, Lambert-shaded in a constant albedo (the course's `part_2.gif`).
@@ -52,5 +58,5 @@ pub fn render_surface(
         shade_into(&frame, &light, &albedo, Vec3::zeros(), &mut colors);
         frames.push(to_rgb8(&colors, width, height));
     }
-    Ok(write_gif(gif, &frames, 10)?)
+    write_turntable(gif, &frames)
 }
