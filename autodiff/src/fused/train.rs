@@ -36,6 +36,10 @@ pub const TRAIN_CHUNK_ROWS: usize = 256;
 /// Fewest rows worth a part of their own (a rayon fork costs ~10 us, a 128-row chunk ~100 us).
 const MIN_PART_ROWS: usize = 128;
 
+/// Parts per worker thread: with one each, a step waits for whichever core was shared with
+/// another process; more cost one more weight-gradient partial (~0.4 MB) each to add up.
+const PARTS_PER_THREAD: usize = 4;
+
 /// Parts kept for reuse (a few steps' worth on a many-core machine).
 const POOL_MAX: usize = 64;
 
@@ -278,23 +282,24 @@ pub fn step_backward(
         let cg = cot_grad_eikonal.slice(s![part.eikonal.clone(), ..]);
         backward_part(kernel, plan, wts, part, &mut sc, cs, ce, cg);
     });
-    for (l, pair) in grads.chunks_exact_mut(2).enumerate() {
+    let partials: Vec<MutexGuard<'_, Scratch>> = saved.parts.iter().map(|p| lock(&p.scratch)).collect();
+    grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
         let [gw, gb] = pair else { unreachable!("chunks of two") };
         gw.fill(0.0);
         gb.fill(0.0);
-        for part in &saved.parts {
-            let sc = lock(&part.scratch);
+        for sc in &partials {
             gw.iter_mut().zip(&sc.gw[l]).for_each(|(g, &p)| *g += p);
             gb.iter_mut().zip(&sc.gb[l]).for_each(|(g, &p)| *g += p);
         }
-    }
+    });
 }
 
 /// Surface and eikonal row ranges of each part: both sets split evenly, so every part does
-/// the same mix of work.
+/// the same mix of work, into [`PARTS_PER_THREAD`] parts per worker so that rayon can
+/// rebalance when a core is busy with something else.
 fn partition(ns: usize, ne: usize) -> Vec<(Range<usize>, Range<usize>)> {
     let threads = rayon::current_num_threads().max(1);
-    let parts = threads.min((ns + ne).div_ceil(MIN_PART_ROWS)).max(1);
+    let parts = (PARTS_PER_THREAD * threads).min((ns + ne).div_ceil(MIN_PART_ROWS)).max(1);
     let (cs, ce) = (ns.div_ceil(parts), ne.div_ceil(parts));
     (0..parts).map(|p| ((p * cs).min(ns)..((p + 1) * cs).min(ns), (p * ce).min(ne)..((p + 1) * ce).min(ne))).collect()
 }
