@@ -5,13 +5,14 @@
 #[path = "fused_train_support/mod.rs"]
 mod support;
 
-/// Both paths compute the same f32 sums in different orders (row chunks, split GEMMs, the two
-/// gradient terms added before one GEMM instead of after two). Each gradient entry sums at most
-/// a few hundred rows of products carried through up to 4 layers; f32 rounding of such sums
-/// grows like `sqrt(n) u` per sum (Higham, Accuracy and Stability, 3.6; u = 6e-8), about 1e-6
-/// here, a few times that after the layers compound. Against the largest entry that stays
-/// under 1e-5 (issue 3's tolerance), while a wrong term (a dropped skip, a mask, a transpose)
-/// moves gradients by O(1).
+/// Both paths compute the same f32 sums in different orders (row chunks and parts, the two
+/// gradient terms added before one GEMM instead of after two, a 16-lane dot product for the
+/// output layer). Each gradient entry sums at most ~2100 rows of products carried through up
+/// to 4 layers; f32 rounding of such sums grows like `sqrt(n) u` of the summed magnitudes
+/// (Higham, Accuracy and Stability, 3.6; u = 6e-8), about 3e-6 here. Measured against the
+/// largest gradient entry (norm-wise) the differences are below 2e-6, so issue 3's 1e-5 holds
+/// with margin, while a wrong term (a dropped skip, bias, mask or transpose) moves gradients by
+/// O(1) of their size.
 const TOL: f32 = 1e-5;
 
 #[test]
@@ -20,7 +21,9 @@ fn fused_step_matches_tape() {
 }
 
 #[test]
-fn fused_step_matches_tape_over_many_parts() {
-    // Three workers: rows split into parts of ~100, so every part boundary and partial sum is used.
-    rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| support::run_all(TOL));
+fn fused_step_matches_tape_on_one_and_three_workers() {
+    // One worker: few, long parts (chunk boundaries inside a part); three: many short parts.
+    for threads in [1, 3] {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| support::run_all(TOL));
+    }
 }

@@ -14,5 +14,7 @@ fn portable_fused_step_matches_tape() {
     unsafe { std::env::set_var("NSR_GEMM", "portable") };
     assert_eq!(nsr_autodiff::gemm::kernel(), nsr_autodiff::gemm::Kernel::Portable);
     support::run_all(TOL);
-    rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| support::run_all(TOL));
+    for threads in [1, 3] {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| support::run_all(TOL));
+    }
 }

@@ -117,8 +117,8 @@ fn rel(a: impl IntoIterator<Item = f32>, b: impl IntoIterator<Item = f32> + Clon
     a.into_iter().zip(b).fold(0.0f32, |m, (x, y)| m.max((x - y).abs())) / scale
 }
 
-/// Runs one step both ways and returns the worst relative error over `d`, `dd/dE` and every
-/// gradient.
+/// Runs one step both ways and returns the worst norm-wise relative error of `d` (each set),
+/// `dd/dE` and the gradient.
 pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f32 {
     // Tape: d on both sets, dd/dE with create_graph, the loss, then gradients of the weights.
     let tape = Tape::new();
@@ -137,18 +137,22 @@ pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f3
     let mut got: Vec<Array2<f32>> = want.iter().map(|w| Array2::from_elem(w.shape(), f32::NAN)).collect();
     step_backward(&mlp, &fwd, &cs, &ce, cg.view(), &mut got);
 
-    let mut worst = rel(fwd.d_surface.iter().copied(), ds.value().iter().copied())
+    let worst = rel(fwd.d_surface.iter().copied(), ds.value().iter().copied())
         .max(rel(fwd.d_eikonal.iter().copied(), de.value().iter().copied()))
         .max(rel(fwd.grad_eikonal.iter().copied(), g.value().iter().copied()));
-    for (got, want) in got.iter().zip(&want) {
-        assert!(got.iter().all(|v| v.is_finite()), "non-finite gradient (an entry left unwritten?)");
-        worst = worst.max(rel(got.iter().copied(), want.value().iter().copied()));
-    }
-    worst
+    // Gradients: norm-wise over the whole parameter vector. Per tensor would be ill-conditioned
+    // for the output bias, a single sum of signed per-row cotangents that cancels to ~1/50 of
+    // its terms' size.
+    assert!(got.iter().flatten().all(|v| v.is_finite()), "non-finite gradient (an entry left unwritten?)");
+    let g: Vec<f32> = got.iter().flatten().copied().collect();
+    let w: Vec<f32> = want.iter().flat_map(|w| w.value().iter().copied()).collect();
+    worst.max(rel(g, w))
 }
 
-/// Both losses, with and without skips, on row counts that straddle the chunk (256 rows),
-/// the GEMM's 12-row tiles and an uneven split over parts; also a single layer.
+/// Both losses, with and without skips, on row counts that straddle the chunk (256 rows; in
+/// a one-thread pool the 1100 + 1030 rows make 4 parts of more than 256 rows each), the
+/// kernels' 12-row tiles and 32-column panels (widths 29 to 45), and an uneven split over
+/// parts; also a single layer.
 pub fn run_all(tol: f32) {
     let f = 7;
     let mut rng = Rng::new(3);
@@ -156,7 +160,7 @@ pub fn run_all(tol: f32) {
         [(&[37, 45, 33], &[]), (&[37, 45, 33], &[2]), (&[29, 31], &[1, 2]), (&[], &[])];
     for (hidden, skips) in cases {
         let net = Net::new(&mut rng, f, hidden, skips);
-        for (ns, ne) in [(300, 277), (1, 13), (0, 5)] {
+        for (ns, ne) in [(1100, 1030), (300, 277), (1, 13), (0, 5)] {
             let xs = rng.array((ns, f), -1.0, 1.0);
             let xe = rng.array((ne, f), -1.0, 1.0);
             let lin = linear_loss(
