@@ -38,6 +38,7 @@ training:
   checkpoint_dir: ""
   resume: false
   max_seconds: null
+  eval_at_seconds: []
   inter_weight: 0.1
   eikonal_weight: 0.02
   normal_weight: 0.0

@@ -14,13 +14,13 @@ pub fn run(cfg: PointsConfig, out: &Path) -> Result<()> {
     let s = train_points(&cfg, out)?;
     let chamfer = s.chamfer.as_ref().map_or("no held-out points".to_string(), |c| format!("Chamfer {:.5}", c.chamfer));
     println!(
-        "trained {} epochs ({} {} steps) in {:.1} s{}: loss {:.5}, {chamfer} -> {}",
+        "trained {} epochs ({} {} steps) in {:.1} s{}: loss {}, {chamfer} -> {}",
         s.epochs,
         s.steps,
         s.step,
         s.seconds,
         if s.stopped_by_time { " (stopped by training.max_seconds)" } else { "" },
-        s.losses.total,
+        s.losses.map_or("n/a (no step taken)".to_string(), |l| format!("{:.5}", l.total)),
         out.display()
     );
     Ok(())

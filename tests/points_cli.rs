@@ -73,7 +73,7 @@ fn summary(dir: &Path) -> serde_json::Value {
 fn points_trains_meshes_and_evaluates() {
     let dir = scratch("run");
     sphere_cloud(&dir);
-    let out = run(&small_args(&dir, &[]));
+    let out = run(&small_args(&dir, &["training.eval_at_seconds=[0.0]"]));
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     for f in ["part_2_input.gif", "part_2.gif", "part_2.ply", "checkpoints/points/checkpoint.json"] {
         assert!(dir.join(f).is_file(), "{f} missing");
@@ -84,6 +84,10 @@ fn points_trains_meshes_and_evaluates() {
     assert_eq!(s["steps"], 12);
     assert_eq!(s["step"], "fused");
     assert!(s["chamfer"]["chamfer"].as_f64().unwrap().is_finite());
+    // The evaluation at 0 s ran after the first step.
+    assert_eq!(s["timeline"][0]["steps"], 1);
+    // After one step the surface may still lie outside the box (then the Chamfer entry is null).
+    assert!(s["timeline"][0].get("chamfer").is_some());
     let gif = image::open(dir.join("part_2_input.gif")).unwrap().into_rgb8();
     assert!(gif.pixels().filter(|p| p.0 != [0, 0, 0]).count() > 20, "the cloud is visible");
 

@@ -109,6 +109,10 @@ pub struct TrainingConfig {
     /// End training after this many seconds of wall time (then checkpoint, mesh and render as at the end).
     #[serde(default)]
     pub max_seconds: Option<f64>,
+    /// Training seconds (evaluations excluded) at which to mesh and measure the Chamfer distance against the
+    /// held-out points (SPEC W3: 30, 60, 120, 240, 480); the results go to the summary's `timeline`.
+    #[serde(default)]
+    pub eval_at_seconds: Vec<f64>,
     /// Weight of the inter term.
     pub inter_weight: f32,
     /// Weight of the eikonal term.
@@ -242,6 +246,9 @@ impl PointsConfig {
             && !(s.is_finite() && s > 0.0)
         {
             return bad("training.max_seconds", format!("a number of seconds > 0, got {s}"));
+        }
+        if let Some(s) = t.eval_at_seconds.iter().find(|s| !(s.is_finite() && **s >= 0.0)) {
+            return bad("training.eval_at_seconds", format!("seconds >= 0, got {s}"));
         }
         self.implicit_function.network().validate("implicit_function")
     }

@@ -14,5 +14,7 @@ pub use losses::{INTER_SHARPNESS, LossWeights, Losses, losses_var};
 pub use sampler::{epoch_batches, gather, uniform_points};
 pub use saved::{SavedRun, load_field, to_tensors};
 pub use step::{Batch, fused_applies, fused_step, pretrain_step, tape_step};
-pub use trainer::{Clouds, SURFACE_PAD, Summary, extract_mesh, load_clouds, surface_bounds, train_points};
+pub use trainer::{
+    Clouds, SURFACE_PAD, Summary, TimelinePoint, extract_mesh, load_clouds, surface_bounds, train_points,
+};
 pub use turntable::{cameras, render_cloud, render_surface};

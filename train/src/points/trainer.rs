@@ -40,14 +40,52 @@ pub struct Summary {
     pub seconds: f64,
     /// Whether `training.max_seconds` ended the run.
     pub stopped_by_time: bool,
-    /// The last step's losses.
-    pub losses: Losses,
+    /// The last step's losses (none when this process took no step, e.g. a resumed run already at its end).
+    pub losses: Option<Losses>,
     /// Which step implementation ran (`fused` or `tape`).
     pub step: &'static str,
     /// Chamfer distance of the final mesh against the held-out points (when there are any).
     pub chamfer: Option<Chamfer>,
     /// The final mesh file.
     pub mesh: PathBuf,
+    /// The Chamfer distances measured at `training.eval_at_seconds`.
+    pub timeline: Vec<TimelinePoint>,
+}
+
+/// Quality at one moment of training (SPEC W3).
+#[derive(Clone, Debug, Serialize)]
+pub struct TimelinePoint {
+    /// Training seconds so far (evaluations excluded).
+    pub seconds: f64,
+    /// Steps so far.
+    pub steps: u64,
+    /// Chamfer distance of the mesh at that moment (none while the surface is outside the box).
+    pub chamfer: Option<Chamfer>,
+}
+
+/// Wall time spent training, with pauses for evaluations taken out.
+struct TrainingClock {
+    started: Instant,
+    paused_at: Option<Instant>,
+    paused: std::time::Duration,
+}
+
+impl TrainingClock {
+    fn new() -> Self {
+        Self { started: Instant::now(), paused_at: None, paused: std::time::Duration::ZERO }
+    }
+    fn seconds(&self) -> f64 {
+        let now = self.paused_at.unwrap_or_else(Instant::now);
+        (now - self.started - self.paused).as_secs_f64()
+    }
+    fn pause(&mut self) {
+        self.paused_at = Some(Instant::now());
+    }
+    fn resume(&mut self) {
+        if let Some(at) = self.paused_at.take() {
+            self.paused += at.elapsed();
+        }
+    }
 }
 
 /// The cloud split and centred as the course does: training points, held-out points, the centre.
@@ -140,8 +178,11 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
 
     let use_fused = fused_applies(&net) && !t.force_tape;
     let weights = LossWeights { inter: t.inter_weight, eikonal: t.eikonal_weight, normal: t.normal_weight };
-    let started = Instant::now();
-    let out_of_time = |started: &Instant| t.max_seconds.is_some_and(|s| started.elapsed().as_secs_f64() >= s);
+    let mut clock = TrainingClock::new();
+    let mut marks = t.eval_at_seconds.clone();
+    marks.sort_by(f64::total_cmp);
+    let mut marks = marks.into_iter().peekable();
+    let mut timeline = Vec::new();
 
     if !run.pretrained {
         let mut pre = Adam::new(t.lr);
@@ -158,7 +199,7 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
     let train_points: Vec<Vec3> = clouds.train.points.clone();
     let normals = clouds.train.normals.clone().filter(|_| t.normal_weight > 0.0);
     let mut progress = Progress::new("points", epoch, t.num_epochs, steps);
-    let mut losses = Losses::default();
+    let mut losses: Option<Losses> = None;
     let mut stopped_by_time = false;
     while epoch < t.num_epochs {
         adam.lr = t.lr * t.lr_scheduler_gamma.powi((epoch / t.lr_scheduler_step_size) as i32);
@@ -168,13 +209,31 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
             let random = uniform_points(&mut rng, &bounds, t.batch_size);
             let batch =
                 Batch { surface: surface.view(), normals: nrm.as_ref().map(|n| n.view()), random: random.view() };
-            losses =
+            let l =
                 if use_fused { fused_step(&mut net, &batch, &weights) } else { tape_step(&mut net, &batch, &weights) };
-            check_finite(steps, losses.total)?;
+            check_finite(steps, l.total)?;
             adam.step(&mut net.params);
             steps += 1;
-            progress.update(epoch, steps, losses.total);
-            if out_of_time(&started) {
+            progress.update(epoch, steps, l.total);
+            losses = Some(l);
+            if let (Some(&mark), Some(held_out)) = (marks.peek(), &clouds.held_out)
+                && clock.seconds() >= mark
+            {
+                marks.next();
+                // The evaluation is not training: the clock stops while it runs.
+                clock.pause();
+                let mesh = extract_mesh(&NeuralSdf::new(&net, surface_box), t.mesh_resolution)?;
+                let chamfer = if mesh.is_empty() {
+                    None
+                } else {
+                    Some(chamfer_mesh(&mesh, &held_out.points, &ChamferOptions::default())?)
+                };
+                let c = chamfer.as_ref().map_or(f64::NAN, |c| c.chamfer);
+                progress.println(&format!("{:.0} s, step {steps}: Chamfer {c:.5}", clock.seconds()));
+                timeline.push(TimelinePoint { seconds: clock.seconds(), steps, chamfer });
+                clock.resume();
+            }
+            if t.max_seconds.is_some_and(|s| clock.seconds() >= s) {
                 stopped_by_time = true;
                 break;
             }
@@ -189,15 +248,12 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
         if t.render_interval > 0 && epoch % t.render_interval == 0 && epoch < t.num_epochs {
             let field = NeuralSdf::new(&net, surface_box);
             render_surface(&field, &settings, w, h, &out.join("part_2.gif"))?;
-            progress.println(&format!(
-                "epoch {epoch}: loss {:.5}, rendered {}",
-                losses.total,
-                out.join("part_2.gif").display()
-            ));
+            let loss = losses.map_or(f32::NAN, |l| l.total);
+            progress.println(&format!("epoch {epoch}: loss {loss:.5}, rendered {}", out.join("part_2.gif").display()));
         }
     }
     progress.finish();
-    let seconds = started.elapsed().as_secs_f64();
+    let seconds = clock.seconds();
     save(&ckpt_dir, &run, &net, &adam, &rng, epoch, steps)?;
 
     let field = NeuralSdf::new(&net, surface_box);
@@ -218,6 +274,7 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
         step: if use_fused { "fused" } else { "tape" },
         chamfer,
         mesh: mesh_path,
+        timeline,
     };
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
     let path = out.join("part_2_summary.json");
