@@ -4,9 +4,10 @@
 //! stay in cache. [`step_forward`] and [`step_backward`] are one training step of a ReLU MLP
 //! with an input-gradient (eikonal) loss: distances, their gradients with respect to the
 //! features, and the weight gradients of any loss on both, reverse-over-reverse as the tape
-//! would compute it but in about 7 GEMM passes per eikonal-and-surface pair of points instead of
-//! the tape's dozens of ops. Both are tested against the generic tape (`tests/fused.rs`,
-//! `tests/fused_train.rs`).
+//! would compute it but in 7 GEMM passes per surface-plus-eikonal pair of points (the tape
+//! records dozens of ops), on AVX-512 kernels with bias, ReLU and masks in their epilogues.
+//! Both are tested against the generic tape (`tests/fused.rs`, `tests/fused_train.rs`,
+//! `tests/fused_train_portable.rs`).
 
 mod forward;
 #[cfg(target_arch = "x86_64")]
