@@ -15,6 +15,7 @@ const BUILT_IN: &[(&str, &str)] = &[
     ("composed_large", include_str!("../configs/composed_large.yaml")),
     ("snowman", include_str!("../configs/snowman.yaml")),
     ("points", include_str!("../configs/points.yaml")),
+    ("points_fast", include_str!("../configs/points_fast.yaml")),
 ];
 
 /// Reads config `name` (from `dir/name.yaml`, else the built-in copy) as a YAML tree with `overrides` applied.

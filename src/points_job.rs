@@ -12,7 +12,11 @@ use std::path::Path;
 /// Trains the config and prints where everything went.
 pub fn run(cfg: PointsConfig, out: &Path) -> Result<()> {
     let s = train_points(&cfg, out)?;
-    let chamfer = s.chamfer.as_ref().map_or("no held-out points".to_string(), |c| format!("Chamfer {:.5}", c.chamfer));
+    let chamfer = match &s.chamfer {
+        Some(c) => format!("Chamfer {:.5}", c.chamfer),
+        None if s.mesh_triangles == 0 => "no surface inside the box yet (empty mesh)".to_string(),
+        None => "no held-out points".to_string(),
+    };
     println!(
         "trained {} epochs ({} {} steps) in {:.1} s{}: loss {}, {chamfer} -> {}",
         s.epochs,

@@ -48,6 +48,8 @@ pub struct Summary {
     pub chamfer: Option<Chamfer>,
     /// The final mesh file.
     pub mesh: PathBuf,
+    /// Its triangle count (0 when the zero set does not cross the surface box).
+    pub mesh_triangles: usize,
     /// The Chamfer distances measured at `training.eval_at_seconds`.
     pub timeline: Vec<TimelinePoint>,
 }
@@ -274,6 +276,7 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
         step: if use_fused { "fused" } else { "tape" },
         chamfer,
         mesh: mesh_path,
+        mesh_triangles: mesh.triangles.len(),
         timeline,
     };
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialise");

@@ -1,0 +1,56 @@
+# The toolkit's faster recipe for the `points` fit (README, "Fitting a point cloud"): geometric initialisation
+# instead of sphere pretraining, 6 harmonic frequencies instead of 4, a 10x higher learning rate that decays
+# slowly. Same network width and depth, same losses and weights, same data as `points`.
+seed: 1
+type: train_points
+
+data:
+  image_size: [256, 256]
+  # Relative to data_dir; data_dir empty = $NSR_DATA, else ../shared/data.
+  point_cloud_path: bunny_pointcloud.npz
+  data_dir: ""
+  npz_key: verts
+  npz_normals_key: null
+  # Train on verts[::2]; verts[1::2] is held out for the Chamfer distance.
+  train_stride: 2
+  train_offset: 0
+
+renderer:
+  type: sphere_tracing
+  chunk_size: 8192
+  near: 0.0
+  far: 5.0
+  max_iters: 64
+  eps: 1.0e-5
+
+training:
+  num_epochs: 5000
+  batch_size: 4096
+  lr: 0.001
+  lr_scheduler_step_size: 400
+  lr_scheduler_gamma: 0.8
+  pretrain_iters: 0
+  init:
+    type: geometric
+    radius: 0.5
+  render_interval: 1000
+  checkpoint_interval: 50
+  checkpoint_dir: ""
+  resume: false
+  max_seconds: null
+  eval_at_seconds: []
+  inter_weight: 0.1
+  eikonal_weight: 0.02
+  normal_weight: 0.0
+  bounds: [[-4.0, -4.0, -4.0], [4.0, 4.0, 4.0]]
+  mesh_resolution: 128
+  force_tape: false
+
+implicit_function:
+  type: neural_surface
+  n_harmonic_functions_xyz: 6
+  n_layers_distance: 6
+  n_hidden_neurons_distance: 128
+  append_distance: []
+  activation:
+    type: relu
