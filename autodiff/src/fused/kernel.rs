@@ -54,18 +54,17 @@ pub(super) fn rows_packed(a: ArrayView2<'_, f32>, b: &Packed, mut c: ArrayViewMu
     if m == 0 || b.n == 0 {
         return;
     }
-    assert!(k == 0 || a.strides()[1] == 1, "A needs unit column stride");
-    assert!(c.strides()[1] == 1 && c.strides()[0] >= 0, "C needs unit column stride");
+    assert!(rows_ok(&a), "A needs unit column stride");
+    assert!(rows_ok(&c.view()), "C needs unit column stride");
     if let Some(bias) = epi.bias {
         assert_eq!(bias.len(), b.n, "bias length");
     }
     if let Some(h) = &epi.mask {
         assert_eq!(h.dim(), (m, b.n), "mask shape");
-        assert!(h.strides()[1] == 1 && h.strides()[0] >= 0, "mask needs unit column stride");
+        assert!(rows_ok(h), "mask needs unit column stride");
     }
-    let lda = if m > 1 { a.strides()[0] as usize } else { 0 };
-    let ldc = c.strides()[0] as usize;
-    let mask = epi.mask.as_ref().map(|h| (h.as_ptr(), h.strides()[0] as usize));
+    let (lda, ldc) = (ld(&a), ld(&c.view()));
+    let mask = epi.mask.as_ref().map(|h| (h.as_ptr(), ld(h)));
     // SAFETY: the CPU has AVX-512F; pointers and strides describe the checked views.
     unsafe {
         rows_packed_impl(m, k, b, a.as_ptr(), lda, c.as_mut_ptr(), ldc, epi, mask);
@@ -126,6 +125,17 @@ unsafe fn rows_packed_impl(
             }
         }
     }
+}
+
+/// Whether `x` is rows of contiguous floats at a nonnegative row stride (strides of axes of
+/// length 1 do not matter; ndarray reports 0 for them).
+fn rows_ok(x: &ArrayView2<'_, f32>) -> bool {
+    (x.ncols() <= 1 || x.strides()[1] == 1) && (x.nrows() <= 1 || x.strides()[0] >= 0)
+}
+
+/// Row stride of a view [`rows_ok`] accepted (0 for a single row, where it is never used).
+fn ld(x: &ArrayView2<'_, f32>) -> usize {
+    if x.nrows() > 1 { x.strides()[0] as usize } else { 0 }
 }
 
 /// Lane masks for a panel `w` columns wide (`w <= NR`).
@@ -229,10 +239,8 @@ pub(super) fn at_b(p: ArrayView2<'_, f32>, u: ArrayView2<'_, f32>, mut c: ArrayV
     if k == 0 || m == 0 || n == 0 {
         return;
     }
-    for s in [p.strides(), u.strides(), c.strides()] {
-        assert!(s[1] == 1 && s[0] >= 0, "operands need unit column strides");
-    }
-    let (ldp, ldu, ldc) = (p.strides()[0] as usize, u.strides()[0] as usize, c.strides()[0] as usize);
+    assert!(rows_ok(&p) && rows_ok(&u) && rows_ok(&c.view()), "operands need unit column strides");
+    let (ldp, ldu, ldc) = (ld(&p), ld(&u), ld(&c.view()));
     // SAFETY: the CPU has AVX-512F; pointers and strides describe the checked views.
     unsafe { at_b_impl(k, m, n, p.as_ptr(), ldp, u.as_ptr(), ldu, c.as_mut_ptr(), ldc) }
 }
@@ -329,6 +337,78 @@ impl GradTile {
                 let cp = self.c.add(i * self.ldc);
                 _mm512_mask_storeu_ps(cp, m0, _mm512_add_ps(acc[0], _mm512_maskz_loadu_ps(m0, cp)));
                 _mm512_mask_storeu_ps(cp.add(16), m1, _mm512_add_ps(acc[1], _mm512_maskz_loadu_ps(m1, cp.add(16))));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{Array2, s};
+
+    fn fill(shape: (usize, usize), seed: usize) -> Array2<f32> {
+        Array2::from_shape_fn(shape, |(i, j)| (((i * 37 + j * 11 + seed * 7) % 23) as f32 - 11.0) / 8.0)
+    }
+
+    /// Entries are multiples of 1/8 below 2 in size and k <= 40, so every product and partial
+    /// sum is exact in f32: the kernels must match the f64 loop exactly, whatever their order.
+    #[test]
+    fn kernels_match_naive_on_edges() {
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            eprintln!("no AVX-512 on this CPU; kernels not exercised");
+            return;
+        }
+        for &(m, k, n) in &[(1, 1, 1), (11, 7, 33), (12, 27, 32), (25, 40, 65), (13, 3, 17)] {
+            // A with a row stride wider than k (a view into a wider buffer), as the saved layers are.
+            let wide = fill((m, k + 5), 1);
+            let a = wide.slice(s![.., ..k]);
+            let b = fill((k, n), 2);
+            let bias = fill((1, n), 3);
+            let h = fill((m, n), 4);
+            let c0 = fill((m, n), 5);
+            let exact = |i: usize, j: usize| (0..k).map(|q| f64::from(a[[i, q]]) * f64::from(b[[q, j]])).sum::<f64>();
+            let packed = Packed::new(b.view());
+            for (accumulate, bias_on, relu, mask_on) in
+                [(false, true, true, false), (true, false, false, false), (false, false, false, true)]
+            {
+                let mut c = c0.clone();
+                let epi = Epilogue {
+                    accumulate,
+                    bias: bias_on.then(|| bias.as_slice().unwrap()),
+                    relu,
+                    mask: mask_on.then(|| h.view()),
+                };
+                rows_packed(a, &packed, c.view_mut(), epi);
+                for ((i, j), &got) in c.indexed_iter() {
+                    let mut want = exact(i, j);
+                    if accumulate {
+                        want += f64::from(c0[[i, j]]);
+                    }
+                    if bias_on {
+                        want += f64::from(bias[[0, j]]);
+                    }
+                    if relu {
+                        want = want.max(0.0);
+                    }
+                    if mask_on && h[[i, j]] <= 0.0 {
+                        want = 0.0;
+                    }
+                    assert_eq!(
+                        f64::from(got),
+                        want,
+                        "rows_packed {m}x{k}x{n} {accumulate} {bias_on} {mask_on} at {i},{j}"
+                    );
+                }
+            }
+            // at_b: C += P^T U with P = a^T's source layout (k x m) and U = b-shaped (k x n).
+            let p = fill((k, m), 6);
+            let mut c = c0.clone();
+            at_b(p.view(), b.view(), c.view_mut());
+            for ((i, j), &got) in c.indexed_iter() {
+                let want =
+                    (0..k).map(|q| f64::from(p[[q, i]]) * f64::from(b[[q, j]])).sum::<f64>() + f64::from(c0[[i, j]]);
+                assert_eq!(f64::from(got), want, "at_b {m}x{k}x{n} at {i},{j}");
             }
         }
     }
