@@ -1,9 +1,10 @@
 //! Sphere tracing over any [`Sdf`], in packets of rays that march together.
 //!
-//! Each thread takes a band of image rows. Rays are grouped 16 to a packet (a 4x4 block of pixels, one AVX-512
-//! register per quantity); only pixels inside the screen rectangle of the field's bounds are traced at all; a ray that misses the field's bounds never marches, a packet whose rays
-//! have all finished leaves the active list, and every iteration evaluates the field once for all active
-//! packets of the band in one [`Sdf::distance_batch`] call, so analytic and neural fields alike see large batches.
+//! Each thread takes a band of image rows. Only pixels inside the screen rectangle of the field's bounds are
+//! traced at all, and a ray that misses the field's bounds never marches. The band's other rays form a dense
+//! stream, one array per quantity ([`rays`]), from which finished rays are compacted away, so SIMD lanes and
+//! field evaluations go to rays still marching; every iteration evaluates the field once for all of the band's
+//! rays in one [`Sdf::distance_batch`] call, so analytic and neural fields alike see large batches.
 //!
 //! Per ray the state machine is: **march** by `distance / lipschitz` while on the side of the surface the ray
 //! started on; a distance within `eps` on that side is a **hit**; a distance on the other side means the step
@@ -18,16 +19,9 @@ use nsr_sdf::{Aabb, Points, Sdf, Vec3};
 use rayon::prelude::*;
 use std::cell::RefCell;
 
-/// Rays per packet: one 512-bit register of f32.
-const LANES: usize = 16;
-/// A packet is a `BLOCK x BLOCK` square of pixels: compact blocks straddle fewer silhouette edges than strips,
-/// and a packet marches as long as its slowest ray.
-const BLOCK: usize = 4;
+mod rays;
 
-const MARCH: u32 = 0;
-const BISECT: u32 = 1;
-const HIT: u32 = 2;
-const MISS: u32 = 3;
+use rays::{Hits, Rays};
 
 /// How far and how finely rays are traced. The defaults are the SPEC W1 values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -154,10 +148,10 @@ pub fn trace_into<S: Sdf + ?Sized>(sdf: &S, camera: &Camera, settings: &TraceSet
     let bounds = sdf.bounds().padded(10.0 * settings.eps);
     let rect = screen_rect(camera, &bounds);
     // Bands of rows: at most `batch_rays` rays, and enough bands over the rows that can hit (4 per thread) for
-    // work stealing to even out rows full of surface against rows with little; whole 4-row packet blocks.
+    // work stealing to even out rows full of surface against rows with little.
     let by_batch = (settings.batch_rays / w).max(1);
     let by_balance = (rect.3 - rect.2).max(1).div_ceil(4 * rayon::current_num_threads());
-    let rows = by_batch.min(by_balance).next_multiple_of(BLOCK).min(h);
+    let rows = by_batch.min(by_balance).min(h);
     let job =
         Job { camera: *camera, settings: *settings, bounds, rect, inv_lipschitz: 1.0 / sdf.lipschitz().max(1e-12) };
     image.band_rows = rows;
@@ -231,48 +225,18 @@ fn screen_rect(cam: &Camera, bounds: &Aabb) -> (usize, usize, usize, usize) {
     if rect.0 >= rect.1 || rect.2 >= rect.3 { (0, 0, 0, 0) } else { rect }
 }
 
-/// The state of 16 rays, one array per quantity so each update is a few vector instructions.
-#[derive(Clone, Copy, Default)]
-#[repr(C, align(64))]
-struct Packet {
-    dx: [f32; LANES],
-    dy: [f32; LANES],
-    dz: [f32; LANES],
-    /// Current distance along the ray.
-    t: [f32; LANES],
-    /// Last distance known to be on the starting side of the surface.
-    lo: [f32; LANES],
-    /// First distance known to be on the other side (valid while bisecting).
-    hi: [f32; LANES],
-    /// Where the ray leaves the bounds or passes `far`.
-    exit: [f32; LANES],
-    /// +1 when the ray started outside, -1 inside: distances times `side` are >= 0 on the starting side.
-    side: [f32; LANES],
-    /// The last distance measured towards the starting side (`distance * side`).
-    last: [f32; LANES],
-    state: [u32; LANES],
-    iters: [u32; LANES],
-}
-
 /// Per-thread buffers, kept between frames so a frame allocates nothing once warm.
 #[derive(Default)]
 struct Scratch {
-    packets: Vec<Packet>,
-    active: Vec<u32>,
+    rays: Rays,
+    hits: Hits,
     x: Vec<f32>,
     y: Vec<f32>,
     z: Vec<f32>,
     dist: Vec<f32>,
-    hit_pixel: Vec<u32>,
     hit_normal: Vec<Vec3>,
-    /// Per hit: t, the start-side distance there, `side`, and the unit ray direction.
-    hit_t: Vec<f32>,
-    hit_dist: Vec<f32>,
-    hit_side: Vec<f32>,
-    hit_dir: Vec<Vec3>,
-    /// Per refinement candidate: the hit it refines and its Newton-stepped t.
-    candidate: Vec<u32>,
-    candidate_t: Vec<f32>,
+    /// Per hit: the Newton-stepped t of its refinement, or its own t where it is not refined.
+    refined_t: Vec<f32>,
 }
 
 thread_local! {
@@ -292,237 +256,69 @@ impl Job {
         if r0 >= r1 || c0 >= c1 {
             return;
         }
-        let per_row = (c1 - c0).div_ceil(BLOCK);
-        let block_rows = (r1 - r0).div_ceil(BLOCK);
-        s.packets.resize(block_rows * per_row, Packet::default());
-        s.active.clear();
-        for br in 0..block_rows {
-            for bc in 0..per_row {
-                let k = br * per_row + bc;
-                let corner = (c0 + bc * BLOCK, r0 + br * BLOCK);
-                if init_packet(&mut s.packets[k], &self.camera, &self.bounds, &self.settings, corner, (c1, r1)) {
-                    s.active.push(k as u32);
-                }
-            }
+        let set = &self.settings;
+        s.rays.reset((r1 - r0) * (c1 - c0));
+        for strip in (r0..r1).step_by(rays::BLOCK) {
+            let rows = strip..(strip + rays::BLOCK).min(r1);
+            rays::init_strip(&mut s.rays, &self.camera, &self.bounds, (set.near, set.far), (rows, c0..c1), (w, row0));
         }
-
-        for _ in 0..self.settings.max_iters {
-            if s.active.is_empty() {
+        s.hits.len = 0;
+        let eye = self.camera.eye;
+        let mut live = s.rays.len;
+        for _ in 0..set.max_iters {
+            if live == 0 {
                 break;
             }
-            let n = s.active.len() * LANES;
-            for v in [&mut s.x, &mut s.y, &mut s.z, &mut s.dist] {
-                v.resize(n, 0.0);
+            // Compact once a quarter of the stream has finished: on the W1 torus (the cheapest field there is)
+            // compacting at an eighth ran 15% slower and at a half no faster; for costlier fields it bounds the
+            // evaluations spent on finished rays to a quarter.
+            if 4 * live <= 3 * s.rays.len {
+                s.rays.compact(false, &mut s.hits, out.t, out.iterations);
             }
-            gather_positions(&s.packets, &s.active, self.camera.eye.into(), &mut s.x, &mut s.y, &mut s.z);
+            let n = s.rays.len;
+            grow(&mut [&mut s.x, &mut s.y, &mut s.z, &mut s.dist], n);
+            rays::positions(&s.rays, eye.into(), &mut s.x, &mut s.y, &mut s.z);
             sdf.distance_batch(Points::new(&s.x[..n], &s.y[..n], &s.z[..n]), &mut s.dist[..n]);
-            advance(&mut s.packets, &s.active, &s.dist[..n], self.settings.eps, self.inv_lipschitz);
-            let packets = &s.packets;
-            s.active.retain(|&k| packets[k as usize].state.iter().any(|&st| st < HIT));
+            live = rays::advance(&mut s.rays, &s.dist, set.eps, self.inv_lipschitz);
         }
+        s.rays.compact(true, &mut s.hits, out.t, out.iterations);
 
-        // Write t and iterations; collect the hits for one batched normal query and the final refinement.
-        for v in [&mut s.x, &mut s.y, &mut s.z, &mut s.hit_t, &mut s.hit_dist, &mut s.hit_side] {
-            v.clear();
-        }
-        s.hit_pixel.clear();
-        s.hit_dir.clear();
-        let eye = self.camera.eye;
-        for (k, p) in s.packets.iter().enumerate() {
-            if p.iters == [0; LANES] {
-                continue; // never marched: the background written above stands
-            }
-            let (col0, r) = (c0 + (k % per_row) * BLOCK, r0 + (k / per_row) * BLOCK);
-            for l in 0..LANES {
-                let (col, row) = (col0 + l % BLOCK, r + l / BLOCK);
-                if col < c1 && row < r1 {
-                    let px = (row - row0) * w + col;
-                    // A ray still bisecting when the budget ran out has a known crossing: its bracket's near end.
-                    let (t, dist) = match p.state[l] {
-                        HIT => (p.t[l], p.last[l]),
-                        BISECT => (p.lo[l], f32::NAN),
-                        _ => (f32::INFINITY, f32::NAN),
-                    };
-                    out.t[px] = t;
-                    out.iterations[px] = p.iters[l] as u16;
-                    if t.is_finite() {
-                        let dir = Vec3::new(p.dx[l], p.dy[l], p.dz[l]);
-                        let q = eye + dir * t;
-                        s.hit_pixel.push(px as u32);
-                        s.x.push(q.x);
-                        s.y.push(q.y);
-                        s.z.push(q.z);
-                        s.hit_t.push(t);
-                        s.hit_dist.push(dist);
-                        s.hit_side.push(p.side[l]);
-                        s.hit_dir.push(dir);
-                    }
-                }
-            }
-        }
-        let hits = s.hit_pixel.len();
+        let hits = s.hits.len;
         if hits == 0 {
             return;
         }
+        grow(&mut [&mut s.x, &mut s.y, &mut s.z, &mut s.dist, &mut s.refined_t], hits);
+        rays::hit_points(&s.hits, eye.into(), &mut s.x, &mut s.y, &mut s.z);
         s.hit_normal.resize(hits, Vec3::zeros());
-        sdf.normal_batch(Points::new(&s.x, &s.y, &s.z), &mut s.hit_normal[..hits]);
-        self.refine_hits(sdf, s);
-        for k in 0..hits {
-            let px = s.hit_pixel[k] as usize;
-            out.t[px] = s.hit_t[k];
-            out.normal[px] = s.hit_normal[k];
-            out.hits.push((row0 * w + px) as u32);
-        }
-    }
-
-    /// One Newton step along each hit ray: a hit stops up to `eps` short of the surface, which at incidence
-    /// angle theta is `eps / cos(theta)` along the ray; `t + d / cos(theta)` removes that first-order error.
-    /// The step is kept only where the new point is still on the starting side (never inside the surface),
-    /// and only where the ray meets the surface at more than ~0.6 degrees, where the linear model holds.
-    fn refine_hits<S: Sdf + ?Sized>(&self, sdf: &S, s: &mut Scratch) {
-        const MIN_COS: f32 = 0.01;
-        let hits = s.hit_pixel.len();
-        let eye = self.camera.eye;
-        s.candidate.clear();
-        s.candidate_t.clear();
-        for k in 0..hits {
-            let cos = -s.hit_side[k] * s.hit_normal[k].dot(&s.hit_dir[k]);
-            // Aim a tenth of `eps` short of the surface, so f32 rounding of the new point (~1e-7 at unit scale)
-            // does not put it inside.
-            let step = (s.hit_dist[k] - 0.1 * self.settings.eps) / cos;
-            if cos > MIN_COS && step > 0.0 && step.is_finite() {
-                let t = s.hit_t[k] + step;
-                let q = eye + s.hit_dir[k] * t;
-                let j = s.candidate.len();
-                (s.x[j], s.y[j], s.z[j]) = (q.x, q.y, q.z); // j <= k: the hit points are no longer needed
-                s.candidate.push(k as u32);
-                s.candidate_t.push(t);
-            }
-        }
-        let n = s.candidate.len();
-        s.dist.resize(n.max(s.dist.len()), 0.0);
-        sdf.distance_batch(Points::new(&s.x[..n], &s.y[..n], &s.z[..n]), &mut s.dist[..n]);
-        for (j, &k) in s.candidate.iter().enumerate() {
-            let k = k as usize;
-            if s.dist[j] * s.hit_side[k] >= 0.0 {
-                s.hit_t[k] = s.candidate_t[j];
-            }
-        }
-    }
-}
-
-/// Sets up the rays of the 4x4 block of pixels whose top-left pixel is `(col0, row0)`: unit directions and the
-/// interval where each is inside the bounds and `[near, far]`. Pixels at or past `(col_end, row_end)` are marked
-/// missed. Returns whether any ray has something to march through.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
-fn init_packet(
-    p: &mut Packet,
-    cam: &Camera,
-    bounds: &Aabb,
-    set: &TraceSettings,
-    (col0, row0): (usize, usize),
-    (col_end, row_end): (usize, usize),
-) -> bool {
-    let (o, lo, hi) = (cam.eye, bounds.min, bounds.max);
-    let mut any = false;
-    for l in 0..LANES {
-        let (col, row) = (col0 + l % BLOCK, row0 + l / BLOCK);
-        let (u, v) = (col as f32 + 0.5, row as f32 + 0.5);
-        let (x, y, z) = (
-            cam.corner.x + u * cam.du.x + v * cam.dv.x,
-            cam.corner.y + u * cam.du.y + v * cam.dv.y,
-            cam.corner.z + u * cam.du.z + v * cam.dv.z,
+        sdf.normal_batch(Points::new(&s.x[..hits], &s.y[..hits], &s.z[..hits]), &mut s.hit_normal[..hits]);
+        // One Newton step along each hit ray: a hit stops up to `eps` short of the surface, which at incidence
+        // angle theta is `eps / cos(theta)` along the ray; `t + d / cos(theta)` removes that first-order error. The
+        // step is kept only where the new point is still on the starting side (never inside the surface).
+        rays::newton_points(
+            &s.hits,
+            &s.hit_normal,
+            set.eps,
+            eye.into(),
+            &mut s.refined_t,
+            [&mut s.x, &mut s.y, &mut s.z],
         );
-        let inv_len = 1.0 / (x * x + y * y + z * z).sqrt();
-        let d = [x * inv_len, y * inv_len, z * inv_len];
-        let mut t0 = set.near;
-        let mut t1 = set.far;
-        for a in 0..3 {
-            let inv = 1.0 / d[a];
-            let ta = (lo[a] - o[a]) * inv;
-            let tb = (hi[a] - o[a]) * inv;
-            // NaN (0 * inf: the eye on a slab plane, looking along it) is dropped by min/max.
-            t0 = t0.max(ta.min(tb));
-            t1 = t1.min(ta.max(tb));
+        sdf.distance_batch(Points::new(&s.x[..hits], &s.y[..hits], &s.z[..hits]), &mut s.dist[..hits]);
+        let h = &s.hits;
+        for k in 0..hits {
+            let px = h.pixel[k] as usize;
+            let t = if s.dist[k] * h.side[k] >= 0.0 { s.refined_t[k] } else { h.t[k] };
+            out.t[px] = t;
+            out.normal[px] = s.hit_normal[k];
         }
-        let live = t0 <= t1 && col < col_end && row < row_end;
-        any |= live;
-        p.dx[l] = d[0];
-        p.dy[l] = d[1];
-        p.dz[l] = d[2];
-        p.t[l] = t0;
-        p.lo[l] = t0;
-        p.hi[l] = t1;
-        p.exit[l] = t1;
-        p.side[l] = 1.0;
-        p.last[l] = f32::INFINITY;
-        p.state[l] = if live { MARCH } else { MISS };
-        p.iters[l] = 0;
-    }
-    any
-}
-
-/// Writes the current sample point of every ray of the active packets, packet by packet, into `x, y, z`.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
-fn gather_positions(packets: &[Packet], active: &[u32], eye: [f32; 3], x: &mut [f32], y: &mut [f32], z: &mut [f32]) {
-    let chunks = x.chunks_exact_mut(LANES).zip(y.chunks_exact_mut(LANES)).zip(z.chunks_exact_mut(LANES));
-    for (&pi, ((x, y), z)) in active.iter().zip(chunks) {
-        let p = &packets[pi as usize];
-        for l in 0..LANES {
-            x[l] = eye[0] + p.t[l] * p.dx[l];
-            y[l] = eye[1] + p.t[l] * p.dy[l];
-            z[l] = eye[2] + p.t[l] * p.dz[l];
-        }
+        out.hits.extend(h.pixel[..hits].iter().map(|&px| (row0 * w) as u32 + px));
     }
 }
 
-/// One step of the per-ray state machine (module docs) for every ray of the active packets, given the field's
-/// distance at each ray's current point. Written as selects so it compiles to vector blends, not branches.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
-fn advance(packets: &mut [Packet], active: &[u32], dist: &[f32], eps: f32, inv_lipschitz: f32) {
-    for (&pi, dist) in active.iter().zip(dist.chunks_exact(LANES)) {
-        let p = &mut packets[pi as usize];
-        for l in 0..LANES {
-            let raw = dist[l];
-            let state = p.state[l];
-            let alive = state < HIT;
-            let side = if p.iters[l] == 0 { if raw < 0.0 { -1.0 } else { 1.0 } } else { p.side[l] };
-            let s = raw * side;
-            let t = p.t[l];
-            let on_start_side = s >= 0.0; // false for NaN
-            let hit_now = on_start_side && s < eps;
-            let lo = if on_start_side { t } else { p.lo[l] };
-            let hi = if on_start_side { p.hi[l] } else { t };
-            let bisecting = state == BISECT || !on_start_side;
-            let t_march = t + s * inv_lipschitz;
-            let bracket_closed = bisecting && hi - lo <= eps;
-            let next_state = if raw.is_nan() {
-                MISS
-            } else if hit_now || bracket_closed {
-                HIT
-            } else if bisecting {
-                BISECT
-            } else if t_march > p.exit[l] {
-                MISS
-            } else {
-                MARCH
-            };
-            let next_t = if hit_now {
-                t
-            } else if bracket_closed {
-                lo
-            } else if bisecting {
-                0.5 * (lo + hi)
-            } else {
-                t_march
-            };
-            p.state[l] = if alive { next_state } else { state };
-            p.t[l] = if alive { next_t } else { t };
-            p.lo[l] = if alive { lo } else { p.lo[l] };
-            p.hi[l] = if alive { hi } else { p.hi[l] };
-            p.side[l] = side;
-            p.last[l] = if alive { s } else { p.last[l] };
-            p.iters[l] += alive as u32;
+/// Grows each buffer to at least `n` entries (never shrinks, so warm frames do not touch the allocator).
+fn grow(buffers: &mut [&mut Vec<f32>], n: usize) {
+    for v in buffers {
+        if v.len() < n {
+            v.resize(n, 0.0);
         }
     }
 }

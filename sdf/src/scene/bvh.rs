@@ -39,6 +39,8 @@ pub(crate) struct Bvh {
     shapes: Vec<Shape>,
     /// `order[i]`: index, in the caller's list, of `shapes[i]`.
     order: Vec<u32>,
+    /// `boxes[i]`: the pruning box of `shapes[i]`.
+    boxes: Vec<Aabb>,
     /// Coordinate magnitude of the shapes, the scale of the pruning slack.
     magnitude: f32,
 }
@@ -62,8 +64,13 @@ impl Bvh {
             })
             .collect();
         let magnitude = items.iter().map(|it| all[it.index as usize].magnitude()).fold(0.0, f32::max);
-        let mut bvh =
-            Bvh { nodes: Vec::with_capacity(2 * items.len()), shapes: Vec::new(), order: Vec::new(), magnitude };
+        let mut bvh = Bvh {
+            nodes: Vec::with_capacity(2 * items.len()),
+            shapes: Vec::new(),
+            order: Vec::new(),
+            boxes: Vec::new(),
+            magnitude,
+        };
         if !items.is_empty() {
             bvh.build_node(all, &mut items, 0);
         }
@@ -111,7 +118,62 @@ impl Bvh {
         for it in items {
             self.shapes.push(all[it.index as usize]);
             self.order.push(it.index);
+            self.boxes.push(it.bounds);
         }
+    }
+
+    /// The shapes in leaf order, and each one's index in the caller's list.
+    pub(crate) fn shapes(&self) -> (&[Shape], &[u32]) {
+        (&self.shapes, &self.order)
+    }
+
+    /// Number of shapes.
+    pub(crate) fn shape_count(&self) -> usize {
+        self.shapes.len()
+    }
+
+    /// Coordinate magnitude of the shapes (the scale of rounding errors in their distances).
+    pub(crate) fn magnitude(&self) -> f32 {
+        self.magnitude
+    }
+
+    /// Appends to `out` (leaf-order indices) every shape whose pruning box comes within `limit` of `region`
+    /// (the gap between the boxes, 0 where they meet), unless there are more than `most`: then returns false
+    /// and `out` holds an arbitrary part of them.
+    pub(crate) fn shapes_near(&self, region: &Aabb, limit: f32, most: usize, out: &mut Vec<u32>) -> bool {
+        let gap2 = |b: &Aabb| {
+            let g = (region.min - b.max).sup(&(b.min - region.max)).sup(&Vec3::zeros());
+            g.norm_squared()
+        };
+        let limit2 = limit * limit;
+        if self.nodes.is_empty() || !(gap2(&self.nodes[0].bounds) <= limit2) {
+            return true;
+        }
+        let mut stack = [0u32; STACK];
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let n = &self.nodes[stack[sp] as usize];
+            if n.count > 0 {
+                for i in n.index..n.index + n.count {
+                    if gap2(&self.boxes[i as usize]) <= limit2 {
+                        if out.len() == most {
+                            return false;
+                        }
+                        out.push(i);
+                    }
+                }
+                continue;
+            }
+            let left = stack[sp] + 1;
+            for child in [left, n.index] {
+                if gap2(&self.nodes[child as usize].bounds) <= limit2 {
+                    stack[sp] = child;
+                    sp += 1;
+                }
+            }
+        }
+        true
     }
 
     /// Number of nodes.

@@ -1,3 +1,4 @@
+use super::grid::{Grid, MAX_LIST};
 use super::shape::LANES;
 use super::{Bvh, Shape};
 use crate::kernel::{CHUNK, Kernel};
@@ -9,6 +10,10 @@ pub type Rgb = [f32; 3];
 /// Many coloured shapes, their union as one field, queried through a BVH so a distance query
 /// visits only the shapes whose pruning boxes could hold the nearest surface.
 ///
+/// Over the bounded shapes' box, a grid built from the BVH (`grid.rs`) lists per cell the shapes
+/// that can be nearest somewhere in it, so a query there evaluates a short list without walking
+/// the tree, and the batch path evaluates neighbouring points' lists as vectorised packets.
+///
 /// Unbounded shapes (planes) sit outside the tree and are evaluated on every query.
 /// [`Scene::distance_brute`] and [`BruteForce`] give the same field by visiting every shape,
 /// for checks and benchmarks; the BVH result equals it exactly (same f32 values, same minimum).
@@ -18,6 +23,8 @@ pub struct Scene {
     colors: Vec<Rgb>,
     unbounded: Vec<u32>,
     bvh: Bvh,
+    /// Candidate lists per cell over the bounded shapes, so most queries skip the tree walk.
+    pub(crate) grid: Option<Grid>,
     bounds: Aabb,
     lipschitz: f32,
     /// Largest per-axis spread of a packet of points that is traversed as one: [`PACKET_SPREAD`]
@@ -29,6 +36,9 @@ pub struct Scene {
 /// 0.02 apart in a scene of size 3 the packet path ran about 2x faster per point than single
 /// queries, while random points in packets ran about 6x slower (`benches/scene_query.rs`).
 const PACKET_SPREAD: f32 = 1.0 / 32.0;
+
+/// Share of the bounded shapes' extent the grid reaches beyond their bounds.
+const GRID_PAD: f32 = 1.0 / 256.0;
 
 impl Scene {
     /// A scene from shapes and their colours; errors on an empty list or a colour channel
@@ -50,7 +60,12 @@ impl Scene {
         let lipschitz = shapes.iter().map(|s| s.lipschitz()).fold(0.0, f32::max);
         let finite = bounded.iter().fold(Aabb::empty(), |b, &i| b.union(&shapes[i as usize].bounds()));
         let packet_spread = if finite.is_empty() { 0.0 } else { PACKET_SPREAD * (finite.max - finite.min).norm() };
-        Ok(Self { shapes, colors, unbounded, bvh, bounds, lipschitz, packet_spread })
+        let mut scene = Self { shapes, colors, unbounded, bvh, grid: None, bounds, lipschitz, packet_spread };
+        // The grid covers the bounded shapes' bounds (where a tracer clipped to the scene's bounds samples), a
+        // little padded so points a rounding error outside still find a cell.
+        let region = finite.padded(GRID_PAD * (finite.max - finite.min).max());
+        scene.grid = Grid::build(&scene.bvh, region, |p| scene.nearest_bvh(p).0, lipschitz, scene.bvh.magnitude());
+        Ok(scene)
     }
 
     /// Number of shapes.
@@ -78,6 +93,11 @@ impl Scene {
         (self.bvh.node_count(), self.bvh.depth())
     }
 
+    /// Grid statistics `(cells, cells whose queries walk the BVH)`, for reports; `(0, 0)` without a grid.
+    pub fn grid_stats(&self) -> (usize, usize) {
+        self.grid.as_ref().map_or((0, 0), Grid::stats)
+    }
+
     /// Distance to the nearest shape and that shape's index, through the BVH.
     ///
     /// The distance is exactly [`Scene::distance_brute`]; on a tie the index may differ from
@@ -85,9 +105,18 @@ impl Scene {
     /// gives `(NaN, 0)`.
     #[inline(always)]
     pub fn nearest(&self, p: Vec3) -> (f32, usize) {
-        if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
-            return (f32::NAN, 0);
+        if let Some(list) = self.grid.as_ref().and_then(|g| g.candidates(p)) {
+            let (best, index) = self.nearest_unbounded(p);
+            let (shapes, order) = self.bvh.shapes();
+            let (d, i) = Grid::fold(list, shapes, order, p, best, index);
+            return (d, i as usize);
         }
+        self.nearest_bvh(p)
+    }
+
+    /// The nearest unbounded shape (planes, which sit outside the tree): `(INFINITY, 0)` when there are none.
+    #[inline(always)]
+    fn nearest_unbounded(&self, p: Vec3) -> (f32, u32) {
         let (mut best, mut index) = (f32::INFINITY, 0u32);
         for &i in &self.unbounded {
             let d = self.shapes[i as usize].eval(p.x, p.y, p.z);
@@ -96,17 +125,31 @@ impl Scene {
                 index = i;
             }
         }
+        (best, index)
+    }
+
+    /// [`Scene::nearest`] by walking the tree, without the grid.
+    #[inline(always)]
+    fn nearest_bvh(&self, p: Vec3) -> (f32, usize) {
+        if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
+            return (f32::NAN, 0);
+        }
+        let (best, index) = self.nearest_unbounded(p);
         let (d, i) = self.bvh.nearest(p, best, index);
         (d, i as usize)
     }
 
-    /// How many shapes a BVH query at `p` evaluates (unbounded ones included): the cost that
-    /// should grow slowly with the scene size.
+    /// How many shapes a query at `p` evaluates (unbounded ones included; the cell's list inside
+    /// the grid, the BVH walk's leaves elsewhere): the cost that should grow slowly with the scene
+    /// size.
     pub fn query_cost(&self, p: Vec3) -> usize {
         if p.x.is_nan() || p.y.is_nan() || p.z.is_nan() {
             return 0;
         }
         let mut evals = self.unbounded.len();
+        if let Some(list) = self.grid.as_ref().and_then(|g| g.candidates(p)) {
+            return evals + list.len();
+        }
         let best =
             self.unbounded.iter().map(|&i| self.shapes[i as usize].eval(p.x, p.y, p.z)).fold(f32::INFINITY, f32::min);
         self.bvh.traverse::<true>(p, best, 0, &mut evals);
@@ -158,6 +201,11 @@ fn scene_batch(scene: &Scene, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) 
         let spread = |v: &[f32; LANES]| {
             v.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b)) - v.iter().fold(f32::INFINITY, |a, &b| a.min(b))
         };
+        if let Some(grid) = &scene.grid
+            && grid_packet(scene, grid, px, py, pz, (&mut out[r.clone()]).try_into().unwrap())
+        {
+            continue;
+        }
         let has_nan = px.iter().chain(py).chain(pz).any(|v| v.is_nan());
         let coherent = !has_nan && spread(px).max(spread(py)).max(spread(pz)) <= scene.packet_spread;
         if !coherent {
@@ -182,6 +230,72 @@ fn scene_batch(scene: &Scene, x: &[f32], y: &[f32], z: &[f32], out: &mut [f32]) 
     for i in packets * LANES..n {
         out[i] = scene.nearest(Vec3::new(x[i], y[i], z[i])).0;
     }
+}
+
+/// Distances at a packet of points through the grid, if every point is in a cell with a list: the union of the
+/// lanes' lists (neighbouring rays' points lie in a few neighbouring cells, whose lists mostly agree) is
+/// evaluated for all lanes, one vectorised loop per shape. The minimum over the union is still each lane's exact
+/// minimum, since every lane's own list is in it. Returns false, writing nothing, when some point has no list.
+#[inline(always)]
+fn grid_packet(
+    scene: &Scene,
+    grid: &Grid,
+    x: &[f32; LANES],
+    y: &[f32; LANES],
+    z: &[f32; LANES],
+    out: &mut [f32; LANES],
+) -> bool {
+    let mut lists: [&[u32]; LANES] = [&[]; LANES];
+    let mut distinct = 0;
+    for l in 0..LANES {
+        let Some(list) = grid.candidates(Vec3::new(x[l], y[l], z[l])) else { return false };
+        if !lists[..distinct].iter().any(|&seen| std::ptr::eq(seen, list)) {
+            lists[distinct] = list;
+            distinct += 1;
+        }
+    }
+    let mut union = [0u32; LANES * MAX_LIST];
+    let listed: &[u32] = if distinct == 1 {
+        lists[0]
+    } else {
+        // Merge the sorted lists, dropping repeats: take the smallest head each time.
+        let mut heads = [0usize; LANES];
+        let mut n = 0;
+        loop {
+            let mut next = u32::MAX;
+            for (list, &h) in lists[..distinct].iter().zip(&heads) {
+                if h < list.len() {
+                    next = next.min(list[h]);
+                }
+            }
+            if next == u32::MAX {
+                break;
+            }
+            for (list, h) in lists[..distinct].iter().zip(&mut heads) {
+                if *h < list.len() && list[*h] == next {
+                    *h += 1;
+                }
+            }
+            union[n] = next;
+            n += 1;
+        }
+        &union[..n]
+    };
+    let (shapes, _) = scene.bvh.shapes();
+    let mut best = [f32::INFINITY; LANES];
+    let mut d = [0.0f32; LANES];
+    let unbounded = scene.unbounded.iter().map(|&u| &scene.shapes[u as usize]);
+    for shape in unbounded.chain(listed.iter().map(|&i| &shapes[i as usize])) {
+        shape.eval_lanes(x, y, z, &mut d);
+        for l in 0..LANES {
+            // `<` as in the scalar path, so the same value wins.
+            if d[l] < best[l] {
+                best[l] = d[l];
+            }
+        }
+    }
+    *out = best;
+    true
 }
 
 impl Sdf for Scene {
@@ -266,6 +380,60 @@ impl Sdf for BruteForce<'_> {
             }
         }
     }
+
+    /// The nearest shape of each point found with the same vectorised sweep as [`BruteForce::distance_batch`]
+    /// (first index on a tie, as [`Scene::nearest_brute`]), then its normal: what the scalar default computes,
+    /// without the scalar pass over every shape per point, so normals cost brute force what its distances do.
+    fn normal_batch(&self, p: Points<'_>, out: &mut [Vec3]) {
+        assert_eq!(p.len(), out.len(), "normal_batch: output length differs from the batch");
+        let (mut tmp, mut best, mut nearest) = ([0.0f32; CHUNK], [0.0f32; CHUNK], [0u32; CHUNK]);
+        for (c, o) in out.chunks_mut(CHUNK).enumerate() {
+            let (start, m) = (c * CHUNK, o.len());
+            let (x, y, z) = (&p.x[start..start + m], &p.y[start..start + m], &p.z[start..start + m]);
+            best[..m].fill(f32::INFINITY);
+            nearest[..m].fill(0);
+            for (k, s) in self.scene.shapes.iter().enumerate() {
+                s.eval_slices(x, y, z, &mut tmp[..m]);
+                for j in 0..m {
+                    if tmp[j] < best[j] {
+                        best[j] = tmp[j];
+                        nearest[j] = k as u32;
+                    }
+                }
+            }
+            for j in 0..m {
+                // A point with a NaN coordinate keeps shape 0, as `nearest_brute` gives it.
+                let g = self.scene.shapes[nearest[j] as usize].gradient(p.get(start + j));
+                let n = g.norm();
+                o[j] = if n > 0.0 && n.is_finite() { g / n } else { Vec3::zeros() };
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod brute_tests {
+    use super::*;
+
+    /// The vectorised brute-force normals equal the scalar default's (`normal` per point), bit for bit.
+    #[test]
+    fn brute_force_normal_batch_equals_scalar_normals() {
+        use rand::{Rng, SeedableRng};
+        let mut r = rand_pcg::Pcg64Mcg::seed_from_u64(2);
+        let s = Scene::random_mixed(200, 4, 1.5).unwrap();
+        let b = s.brute_force();
+        let mut pts: Vec<Vec3> =
+            (0..600).map(|_| Vec3::new(r.random(), r.random(), r.random()) * 3.4 - Vec3::repeat(1.7)).collect();
+        pts.push(Vec3::new(f32::NAN, 0.0, 0.0));
+        let (x, y, z): (Vec<f32>, Vec<f32>, Vec<f32>) =
+            (pts.iter().map(|p| p.x).collect(), pts.iter().map(|p| p.y).collect(), pts.iter().map(|p| p.z).collect());
+        let mut out = vec![Vec3::zeros(); pts.len()];
+        b.normal_batch(Points::new(&x, &y, &z), &mut out);
+        for (p, n) in pts.iter().zip(&out) {
+            let want = b.normal(*p);
+            assert!(n.iter().zip(want.iter()).all(|(a, w)| a.to_bits() == w.to_bits()), "{n:?} != {want:?} at {p:?}");
+        }
+    }
 }
 
 #[cfg(test)]
@@ -283,6 +451,20 @@ mod tests {
             assert!(seen.iter().enumerate().all(|(k, &i)| k as u32 == i), "each shape in exactly one leaf");
             for (shape, i) in s.bvh.leaves() {
                 assert_eq!(*shape, s.shapes[i as usize]);
+            }
+        }
+    }
+
+    /// The tree walk alone (the grid answers most queries, so the property tests mostly exercise it instead).
+    #[test]
+    fn bvh_walk_equals_brute_force() {
+        use rand::{Rng, SeedableRng};
+        let mut r = rand_pcg::Pcg64Mcg::seed_from_u64(5);
+        for (n, seed) in [(1, 1), (30, 2), (500, 3)] {
+            let s = Scene::random_mixed(n, seed, 1.5).unwrap();
+            for _ in 0..2000 {
+                let p = Vec3::new(r.random(), r.random(), r.random()) * 4.0 - Vec3::repeat(2.0);
+                assert_eq!(s.nearest_bvh(p).0.to_bits(), s.distance_brute(p).to_bits(), "at {p:?}");
             }
         }
     }
