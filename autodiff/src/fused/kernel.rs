@@ -225,24 +225,30 @@ impl Tile {
     }
 }
 
-/// `C += P^T U` with P `k x m`, U `k x n`, C `m x n`, all with unit column strides, on the
-/// calling thread.
+/// `C += P^T U` (or `C = P^T U` unless `accumulate`) with P `k x m`, U `k x n`, C `m x n`,
+/// all with unit column strides, on the calling thread.
 ///
 /// # Panics
 /// If the CPU lacks AVX-512F or shapes or strides disagree.
-pub(super) fn at_b(p: ArrayView2<'_, f32>, u: ArrayView2<'_, f32>, mut c: ArrayViewMut2<'_, f32>) {
+pub(super) fn at_b(p: ArrayView2<'_, f32>, u: ArrayView2<'_, f32>, mut c: ArrayViewMut2<'_, f32>, accumulate: bool) {
     assert!(std::arch::is_x86_feature_detected!("avx512f"), "AVX-512F not available");
     let (k, m) = p.dim();
     let n = u.ncols();
     assert_eq!(u.nrows(), k, "inner dimensions differ");
     assert_eq!(c.dim(), (m, n), "output shape");
-    if k == 0 || m == 0 || n == 0 {
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            c.fill(0.0);
+        }
         return;
     }
     assert!(rows_ok(&p) && rows_ok(&u) && rows_ok(&c.view()), "operands need unit column strides");
     let (ldp, ldu, ldc) = (ld(&p), ld(&u), ld(&c.view()));
     // SAFETY: the CPU has AVX-512F; pointers and strides describe the checked views.
-    unsafe { at_b_impl(k, m, n, p.as_ptr(), ldp, u.as_ptr(), ldu, c.as_mut_ptr(), ldc) }
+    unsafe { at_b_impl(k, m, n, p.as_ptr(), ldp, u.as_ptr(), ldu, c.as_mut_ptr(), ldc, accumulate) }
 }
 
 #[target_feature(enable = "avx512f")]
@@ -257,6 +263,7 @@ unsafe fn at_b_impl(
     ldu: usize,
     c: *mut f32,
     ldc: usize,
+    accumulate: bool,
 ) {
     // Depth blocks of GRAD_KC rows: one block's U panel (GRAD_KC x NR) and P columns stay in
     // L1 across the row tiles, where all 256 rows of a chunk would overflow it.
@@ -278,6 +285,7 @@ unsafe fn at_b_impl(
                         ldc,
                         m0,
                         m1,
+                        accumulate: accumulate || k0 > 0,
                     };
                     match MR.min(m - r0) {
                         12 => t.run::<12>(),
@@ -310,6 +318,8 @@ struct GradTile {
     ldc: usize,
     m0: __mmask16,
     m1: __mmask16,
+    /// Add to C (else overwrite it).
+    accumulate: bool,
 }
 
 impl GradTile {
@@ -335,8 +345,13 @@ impl GradTile {
             }
             for (i, acc) in acc.iter().enumerate() {
                 let cp = self.c.add(i * self.ldc);
-                _mm512_mask_storeu_ps(cp, m0, _mm512_add_ps(acc[0], _mm512_maskz_loadu_ps(m0, cp)));
-                _mm512_mask_storeu_ps(cp.add(16), m1, _mm512_add_ps(acc[1], _mm512_maskz_loadu_ps(m1, cp.add(16))));
+                let (mut r0, mut r1) = (acc[0], acc[1]);
+                if self.accumulate {
+                    r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(m0, cp));
+                    r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(m1, cp.add(16)));
+                }
+                _mm512_mask_storeu_ps(cp, m0, r0);
+                _mm512_mask_storeu_ps(cp.add(16), m1, r1);
             }
         }
     }
@@ -403,12 +418,16 @@ mod tests {
             }
             // at_b: C += P^T U with P = a^T's source layout (k x m) and U = b-shaped (k x n).
             let p = fill((k, m), 6);
-            let mut c = c0.clone();
-            at_b(p.view(), b.view(), c.view_mut());
-            for ((i, j), &got) in c.indexed_iter() {
-                let want =
-                    (0..k).map(|q| f64::from(p[[q, i]]) * f64::from(b[[q, j]])).sum::<f64>() + f64::from(c0[[i, j]]);
-                assert_eq!(f64::from(got), want, "at_b {m}x{k}x{n} at {i},{j}");
+            for accumulate in [true, false] {
+                let mut c = c0.clone();
+                at_b(p.view(), b.view(), c.view_mut(), accumulate);
+                for ((i, j), &got) in c.indexed_iter() {
+                    let mut want = (0..k).map(|q| f64::from(p[[q, i]]) * f64::from(b[[q, j]])).sum::<f64>();
+                    if accumulate {
+                        want += f64::from(c0[[i, j]]);
+                    }
+                    assert_eq!(f64::from(got), want, "at_b {m}x{k}x{n} {accumulate} at {i},{j}");
+                }
             }
         }
     }

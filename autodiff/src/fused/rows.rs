@@ -82,12 +82,19 @@ pub(super) fn times(
     }
 }
 
-/// `C += P^T U` on the calling thread (weight gradients: P is `rows x in`, U `rows x out`).
-pub(super) fn at_b(kernel: Kernel, p: ArrayView2<'_, f32>, u: ArrayView2<'_, f32>, c: ArrayViewMut2<'_, f32>) {
+/// `C += P^T U` (`C = P^T U` unless `accumulate`) on the calling thread (weight gradients: P
+/// is `rows x in`, U `rows x out`).
+pub(super) fn at_b(
+    kernel: Kernel,
+    p: ArrayView2<'_, f32>,
+    u: ArrayView2<'_, f32>,
+    c: ArrayViewMut2<'_, f32>,
+    accumulate: bool,
+) {
     match kernel {
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 => super::kernel::at_b(p, u, c),
-        _ => gemm::sgemm_portable(1.0, p.t(), u, 1.0, c),
+        Kernel::Avx512 => super::kernel::at_b(p, u, c, accumulate),
+        _ => gemm::sgemm_portable(1.0, p.t(), u, if accumulate { 1.0 } else { 0.0 }, c),
     }
 }
 

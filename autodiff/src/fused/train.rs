@@ -38,7 +38,7 @@ const MIN_PART_ROWS: usize = 128;
 
 /// Parts per worker thread: with one each, a step waits for whichever core was shared with
 /// another process; more cost one more weight-gradient partial (~0.4 MB) each to add up.
-const PARTS_PER_THREAD: usize = 4;
+const PARTS_PER_THREAD: usize = 2;
 
 /// Parts kept for reuse (a few steps' worth on a many-core machine).
 const POOL_MAX: usize = 64;
@@ -99,6 +99,9 @@ struct Scratch {
     pong: Vec<f32>,
     /// `dW_l` partial, `in x out` row-major.
     gw: Vec<Vec<f32>>,
+    /// Whether hidden layer `l`'s `gw` is still unwritten (its first product overwrites it,
+    /// sparing a zero fill of every partial per step).
+    fresh: Vec<bool>,
     /// `db_l` partial.
     gb: Vec<Vec<f32>>,
 }
@@ -147,11 +150,23 @@ impl Scratch {
         fit(&mut self.pong, n);
         self.gw.resize_with(plan.layers(), Vec::new);
         self.gb.resize_with(plan.layers(), Vec::new);
+        let top = plan.layers() - 1;
         for l in 0..plan.layers() {
             fit(&mut self.gw[l], plan.ins[l] * plan.outs[l]);
-            self.gw[l].fill(0.0);
             fit(&mut self.gb[l], plan.outs[l]);
             self.gb[l].fill(0.0);
+        }
+        self.gw[top].fill(0.0);
+        self.fresh.clear();
+        self.fresh.resize(top, true);
+    }
+
+    /// Zeros the partials no row wrote (a part without rows of either set).
+    fn finish(&mut self) {
+        for (gw, fresh) in self.gw.iter_mut().zip(&self.fresh) {
+            if *fresh {
+                gw.fill(0.0);
+            }
         }
     }
 }
@@ -281,6 +296,7 @@ pub fn step_backward(
         let ce = &cot_d_eikonal[part.eikonal.clone()];
         let cg = cot_grad_eikonal.slice(s![part.eikonal.clone(), ..]);
         backward_part(kernel, plan, wts, part, &mut sc, cs, ce, cg);
+        sc.finish();
     });
     let partials: Vec<MutexGuard<'_, Scratch>> = saved.parts.iter().map(|p| lock(&p.scratch)).collect();
     grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
@@ -476,7 +492,7 @@ fn surface_rows(
     rows: Range<usize>,
     s: &[f32],
 ) {
-    let Scratch { ping, pong, gw, gb } = sc;
+    let Scratch { ping, pong, gw, gb, fresh } = sc;
     let (nl, n) = (plan.layers(), rows.len());
     let top = nl - 1;
     weighted_colsum(&mut gw[top], part.input(plan, top, rows.clone()), Some(s));
@@ -490,7 +506,8 @@ fn surface_rows(
     for l in (0..nl - 1).rev() {
         let (o, i) = (plan.outs[l], plan.ins[l]);
         let delta = view(ping, o, 0..n, o);
-        at_b(kernel, part.input(plan, l, rows.clone()), delta, view_mut(&mut gw[l], o, 0..i, o));
+        at_b(kernel, part.input(plan, l, rows.clone()), delta, view_mut(&mut gw[l], o, 0..i, o), !fresh[l]);
+        fresh[l] = false;
         weighted_colsum(&mut gb[l], delta, None);
         if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
@@ -516,7 +533,7 @@ fn eikonal_rows(
     s: &[f32],
     cg: ArrayView2<'_, f32>,
 ) {
-    let Scratch { ping, pong, gw, gb } = sc;
+    let Scratch { ping, pong, gw, gb, fresh } = sc;
     let (nl, n, f) = (plan.layers(), urows.len(), plan.features);
     copy(view_mut(ping, f, 0..n, f), cg);
     for l in 0..nl {
@@ -535,7 +552,8 @@ fn eikonal_rows(
         if l + 1 < nl {
             let o = plan.outs[l];
             let ul = view(&part.u[l], o, urows.clone(), o);
-            at_b(kernel, p, ul, view_mut(&mut gw[l], o, 0..gin, o));
+            at_b(kernel, p, ul, view_mut(&mut gw[l], o, 0..gin, o), !fresh[l]);
+            fresh[l] = false;
             weighted_colsum(&mut gb[l], ul, Some(s));
         } else {
             weighted_colsum(&mut gw[l], p, None);
