@@ -43,6 +43,10 @@ enum Command {
         /// The PLY file to write.
         #[arg(long)]
         out: PathBuf,
+        /// Grid box `x0 y0 z0 x1 y1 z1` in the cloud file's coordinates (default: the checkpoint's surface box,
+        /// the training cloud's bounds padded by 10%).
+        #[arg(long, num_args = 6, value_names = ["X0", "Y0", "Z0", "X1", "Y1", "Z1"], allow_negative_numbers = true)]
+        bounds: Option<Vec<f32>>,
         /// Write ASCII PLY instead of binary.
         #[arg(long)]
         ascii: bool,
@@ -75,8 +79,8 @@ enum Command {
 
 fn run(cli: &Cli) -> Result<()> {
     match &cli.command {
-        Some(Command::Mesh { checkpoint, resolution, out, ascii }) => {
-            return points_job::mesh(checkpoint, *resolution, out, *ascii);
+        Some(Command::Mesh { checkpoint, resolution, out, bounds, ascii }) => {
+            return points_job::mesh(checkpoint, *resolution, bounds.as_deref(), out, *ascii);
         }
         Some(Command::Eval { checkpoint, points, key, start, every, resolution, json }) => {
             let options = points_job::EvalOptions {

@@ -1,9 +1,9 @@
 //! The `train_points` job and the `mesh` and `eval` commands on its checkpoints: thin wrappers over
 //! `nsr_train::points`, which holds the flow.
 
-use anyhow::{Context, Result};
-use nsr_render::mesh::{PlyFormat, save_ply};
-use nsr_sdf::Vec3;
+use anyhow::{Context, Result, bail};
+use nsr_render::mesh::{MarchingCubes, PlyFormat, save_ply};
+use nsr_sdf::{Aabb, Vec3};
 use nsr_train::data::{LoadOptions, load_point_cloud};
 use nsr_train::eval::{ChamferOptions, chamfer_mesh};
 use nsr_train::points::{PointsConfig, extract_mesh, load_field, train_points};
@@ -32,10 +32,19 @@ pub fn run(cfg: PointsConfig, out: &Path) -> Result<()> {
 
 /// `nsr mesh`: marching cubes of a checkpoint's network over its surface box, written as PLY with normals, in
 /// the cloud file's coordinates.
-pub fn mesh(checkpoint: &Path, resolution: usize, out: &Path, ascii: bool) -> Result<()> {
+pub fn mesh(checkpoint: &Path, resolution: usize, bounds: Option<&[f32]>, out: &Path, ascii: bool) -> Result<()> {
     let (field, run) = load_field(checkpoint)?;
-    let mut mesh = extract_mesh(&field, resolution)?;
     let centre = Vec3::from(run.centre);
+    let mut mesh = match bounds {
+        None => extract_mesh(&field, resolution)?,
+        Some(b) => {
+            let (lo, hi) = (Vec3::new(b[0], b[1], b[2]) - centre, Vec3::new(b[3], b[4], b[5]) - centre);
+            if !(0..3).all(|j| lo[j].is_finite() && hi[j].is_finite() && lo[j] < hi[j]) {
+                bail!("--bounds: expected x0 y0 z0 x1 y1 z1 with each min < max, got {b:?}");
+            }
+            MarchingCubes::new(resolution, Aabb::new(lo, hi)).extract(&field)?
+        }
+    };
     mesh.vertices.iter_mut().for_each(|v| *v += centre);
     let format = if ascii { PlyFormat::Ascii } else { PlyFormat::BinaryLittleEndian };
     save_ply(&mesh, out, format)?;

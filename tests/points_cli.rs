@@ -100,6 +100,17 @@ fn points_trains_meshes_and_evaluates() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let head = std::fs::read(&ply).unwrap();
     assert!(head.starts_with(b"ply\nformat binary_little_endian 1.0\n"));
+    // A box that cuts the sphere in half (the cloud is centred at x = 0.2) gives an open mesh, said so.
+    let args = ["mesh", "--checkpoint", ckpt.to_str().unwrap(), "--resolution", "16", "--ascii", "--out"];
+    let out = nsr()
+        .args(args)
+        .arg(ply.to_str().unwrap())
+        .args(["--bounds", "0.2", "-1", "-1", "1", "1", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("open"), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(std::fs::read(&ply).unwrap().starts_with(b"ply\nformat ascii 1.0\n"));
 
     let json = dir.join("eval.json");
     let cloud = dir.join("sphere.xyz");
