@@ -1,14 +1,31 @@
 //! A trained distance network as an [`Sdf`], so the sphere tracer and marching cubes take it like any analytic
-//! field. Evaluation runs without a tape, in the batches the caller hands over.
+//! field. Evaluation runs without a tape, in the batches the caller hands over: ReLU networks take the fused
+//! paths of [`nsr_autodiff::fused`] (distances by [`fused::forward`], gradients by [`fused::step_forward`] pulled
+//! back through the encoding), other activations the tape in bounded chunks.
 
-use super::{Activation, NetworkConfig, SdfNetwork, forward_var};
-use nsr_autodiff::fused::{self, Dense};
-use nsr_autodiff::ndarray::{Array2, ArrayView2};
+use super::{Activation, GridSettings, NetworkConfig, OccupancyGrid, SdfNetwork, SkippingSdf, forward_var};
+use nsr_autodiff::fused::{self, Dense, ReluMlp};
+use nsr_autodiff::ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use nsr_autodiff::{Tape, grad};
 use nsr_sdf::{Aabb, Points, Sdf, Vec3};
+use std::cell::RefCell;
 
 /// Points per evaluation chunk on the tape paths (bounds the tape's memory, ~130 KiB per layer of 128).
 const TAPE_CHUNK: usize = 4096;
+
+/// Points at which [`NeuralSdf::skipping`] measures gradient norms for its Lipschitz estimate: a 16^3 lattice,
+/// offset from the grid's cell centres (whose secants the grid measures itself).
+const SLOPE_SAMPLES_PER_AXIS: usize = 16;
+
+/// Points per fused gradient call: [`fused::step_forward`] keeps every layer's activations of its rows, so chunks
+/// bound that memory (~4 MiB per 1024 rows of 6 x 128) while staying large enough to keep both cores busy.
+const GRADIENT_CHUNK: usize = 4096;
+
+thread_local! {
+    /// Per-thread input buffers of the fused distance path (points, then their encoding), reused between calls so
+    /// the tracer's once-per-iteration batches do not touch the allocator.
+    static INPUTS: RefCell<(Vec<f32>, Vec<f32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
 
 /// A frozen copy of a network's weights that answers distance queries (thread-safe, unlike the trainer's
 /// parameter set).
@@ -30,9 +47,14 @@ impl NeuralSdf {
         &self.config
     }
 
-    /// Whether the plain layer stack of the fused inference path applies (ReLU, no skips).
-    fn is_plain_relu(&self) -> bool {
-        self.config.activation == Activation::Relu && self.config.skips.is_empty()
+    /// The weights in layer order (`w0, b0, w1, b1, ...`; `in x out` weights, `1 x out` biases).
+    pub fn weights(&self) -> &[Array2<f32>] {
+        &self.weights
+    }
+
+    /// Whether the fused paths apply: ReLU (the fused inference path also needs no skips).
+    fn is_relu(&self) -> bool {
+        self.config.activation == Activation::Relu
     }
 
     fn points_array(points: Points<'_>, range: std::ops::Range<usize>) -> Array2<f32> {
@@ -42,8 +64,19 @@ impl NeuralSdf {
         })
     }
 
-    fn distances_fused(&self, x: ArrayView2<'_, f32>, out: &mut [f32]) {
-        let e = self.config.encoding().encode(x);
+    fn relu_mlp(&self) -> ReluMlp<'_> {
+        let layers = (0..=self.config.hidden_layers)
+            .map(|l| {
+                (self.weights[2 * l].view(), self.weights[2 * l + 1].as_slice().expect("biases are standard layout"))
+            })
+            .collect();
+        ReluMlp { layers, skips: &self.config.skips }
+    }
+
+    /// Distances of a plain ReLU stack through the fused inference path, inputs in this thread's buffers.
+    fn distances_fused(&self, points: Points<'_>, out: &mut [f32]) {
+        let n = points.len();
+        let h = self.config.encoding();
         let last = self.config.hidden_layers;
         let layers: Vec<Dense<'_>> = (0..=last)
             .map(|l| Dense {
@@ -52,8 +85,20 @@ impl NeuralSdf {
                 relu: l < last,
             })
             .collect();
-        let out = nsr_autodiff::ndarray::ArrayViewMut2::from_shape((x.nrows(), 1), out).expect("one distance per row");
+        // Taken out of the thread-local for the call: `fused::forward` forks, and while it waits this thread may
+        // run another tracer band that lands here again (which then starts from fresh buffers).
+        let (mut xyz, mut features) = INPUTS.with(|b| b.take());
+        xyz.resize(3 * n, 0.0);
+        features.resize(n * h.width(), 0.0);
+        for (i, p) in xyz.chunks_exact_mut(3).enumerate() {
+            p.copy_from_slice(&[points.x[i], points.y[i], points.z[i]]);
+        }
+        let x = ArrayView2::from_shape((n, 3), &xyz[..3 * n]).expect("3 per point");
+        let mut e = ArrayViewMut2::from_shape((n, h.width()), &mut features[..n * h.width()]).expect("width");
+        h.encode_into(x, e.view_mut());
+        let out = ArrayViewMut2::from_shape((n, 1), out).expect("one distance per row");
         fused::forward(e.view(), &layers, out);
+        INPUTS.with(|b| b.replace((xyz, features)));
     }
 
     fn distances_tape(&self, x: Array2<f32>, out: &mut [f32]) {
@@ -65,14 +110,59 @@ impl NeuralSdf {
         });
     }
 
-    /// Gradients of the distance (`N x 3`) at `x` (`N x 3`).
+    /// Gradients of the distance (`N x 3`) at `x` (`N x 3`): fused for ReLU networks, on the tape otherwise.
     pub fn gradients(&self, x: Array2<f32>) -> Array2<f32> {
-        let tape = Tape::<f32>::new();
-        let w: Vec<_> = self.weights.iter().map(|a| tape.constant(a.clone())).collect();
-        let xv = tape.var(x);
-        let d = forward_var(&self.config, &w, &xv);
-        let [g] = grad(&[&d.sum()], &[&xv], false).expect("x is on the tape").try_into().expect("one input");
-        g.value().clone()
+        if !self.is_relu() {
+            return self.gradients_tape(x);
+        }
+        let h = self.config.encoding();
+        let mlp = self.relu_mlp();
+        let mut out = Array2::zeros((x.nrows(), 3));
+        let none = Array2::zeros((0, h.width()));
+        for start in (0..x.nrows()).step_by(GRADIENT_CHUNK) {
+            let end = (start + GRADIENT_CHUNK).min(x.nrows());
+            let xs = x.slice(nsr_autodiff::ndarray::s![start..end, ..]);
+            let fwd = fused::step_forward(&mlp, none.view(), h.encode(xs).view());
+            let g = h.pullback(xs, fwd.grad_eikonal.view());
+            out.slice_mut(nsr_autodiff::ndarray::s![start..end, ..]).assign(&g);
+        }
+        out
+    }
+
+    /// The largest gradient norm at a lattice of points over the bounds (a lower estimate of the Lipschitz
+    /// constant there).
+    pub fn sampled_slope(&self) -> f32 {
+        let (lo, hi) = (self.bounds.min, self.bounds.max);
+        let n = SLOPE_SAMPLES_PER_AXIS;
+        // A quarter-spacing offset keeps the lattice off the box's symmetry planes and the grid's cell centres.
+        let x = Array2::from_shape_fn((n * n * n, 3), |(i, a)| {
+            let k = [i % n, i / n % n, i / (n * n)][a];
+            lo[a] + (hi[a] - lo[a]) * (k as f32 + 0.25) / n as f32
+        });
+        let g = self.gradients(x);
+        g.outer_iter().map(|r| r.dot(&r).sqrt()).filter(|v| v.is_finite()).fold(0.0, f32::max)
+    }
+
+    /// This field behind an occupancy grid over its bounds, for fast tracing (see [`SkippingSdf`]); the grid's
+    /// Lipschitz estimate includes [`NeuralSdf::sampled_slope`].
+    pub fn skipping(&self, settings: GridSettings) -> SkippingSdf<&Self> {
+        let grid = OccupancyGrid::build(self, self.bounds, settings, self.sampled_slope());
+        SkippingSdf::new(self, grid)
+    }
+
+    /// [`NeuralSdf::gradients`] on the tape, in chunks (any activation).
+    fn gradients_tape(&self, x: Array2<f32>) -> Array2<f32> {
+        let mut out = Array2::zeros((x.nrows(), 3));
+        for start in (0..x.nrows()).step_by(TAPE_CHUNK) {
+            let end = (start + TAPE_CHUNK).min(x.nrows());
+            let tape = Tape::<f32>::new();
+            let w: Vec<_> = self.weights.iter().map(|a| tape.constant(a.clone())).collect();
+            let xv = tape.var(x.slice(nsr_autodiff::ndarray::s![start..end, ..]).to_owned());
+            let d = forward_var(&self.config, &w, &xv);
+            let [g] = grad(&[&d.sum()], &[&xv], false).expect("x is on the tape").try_into().expect("one input");
+            out.slice_mut(nsr_autodiff::ndarray::s![start..end, ..]).assign(g.value());
+        }
+        out
     }
 }
 
@@ -94,9 +184,8 @@ impl Sdf for NeuralSdf {
 
     fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
         assert_eq!(points.len(), out.len(), "distance_batch: output length differs from the batch");
-        if self.is_plain_relu() {
-            let x = Self::points_array(points, 0..points.len());
-            self.distances_fused(x.view(), out);
+        if self.is_relu() && self.config.skips.is_empty() {
+            self.distances_fused(points, out);
             return;
         }
         for start in (0..points.len()).step_by(TAPE_CHUNK) {
@@ -107,14 +196,76 @@ impl Sdf for NeuralSdf {
 
     fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
         assert_eq!(points.len(), out.len(), "normal_batch: output length differs from the batch");
-        for start in (0..points.len()).step_by(TAPE_CHUNK) {
-            let end = (start + TAPE_CHUNK).min(points.len());
-            let g = self.gradients(Self::points_array(points, start..end));
-            for (o, r) in out[start..end].iter_mut().zip(g.outer_iter()) {
-                let v = Vec3::new(r[0], r[1], r[2]);
-                let n = v.norm();
-                *o = if n > 0.0 && n.is_finite() { v / n } else { Vec3::zeros() };
+        let g = self.gradients(Self::points_array(points, 0..points.len()));
+        for (o, r) in out.iter_mut().zip(g.outer_iter()) {
+            let v = Vec3::new(r[0], r[1], r[2]);
+            let n = v.norm();
+            *o = if n > 0.0 && n.is_finite() { v / n } else { Vec3::zeros() };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Init;
+    use rand::{Rng, SeedableRng};
+    use rand_pcg::Pcg64;
+
+    fn field(skips: Vec<usize>, activation: Activation) -> NeuralSdf {
+        let cfg = NetworkConfig { harmonic_freqs: 3, hidden_layers: 3, hidden_width: 32, skips, activation };
+        let net = SdfNetwork::new(cfg, Init::Geometric { radius: 0.5 }, &mut Pcg64::seed_from_u64(5)).unwrap();
+        NeuralSdf::new(&net, Aabb::new(Vec3::repeat(-1.0), Vec3::repeat(1.0)))
+    }
+
+    fn points(n: usize) -> Array2<f32> {
+        let mut rng = Pcg64::seed_from_u64(9);
+        Array2::from_shape_simple_fn((n, 3), || rng.random_range(-1.0f32..1.0))
+    }
+
+    #[test]
+    fn fused_gradients_match_the_tape() {
+        // Both paths compute the same sums in f32 in different orders: gradients of size ~1 through 4 layers of 32
+        // agree to a few hundred ulps, well inside 1e-4.
+        for skips in [vec![], vec![2]] {
+            let f = field(skips, Activation::Relu);
+            let x = points(GRADIENT_CHUNK + 37);
+            let (fast, tape) = (f.gradients(x.clone()), f.gradients_tape(x));
+            for (a, b) in fast.iter().zip(tape.iter()) {
+                assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "fused {a} vs tape {b}");
             }
+        }
+    }
+
+    #[test]
+    fn fused_distances_match_the_tape_and_reuse_buffers() {
+        let f = field(vec![], Activation::Relu);
+        for n in [700, 3, 2500] {
+            let x = points(n);
+            let col = |j: usize| x.column(j).to_vec();
+            let (xs, ys, zs) = (col(0), col(1), col(2));
+            let mut fast = vec![0.0; n];
+            f.distance_batch(Points::new(&xs, &ys, &zs), &mut fast);
+            let mut tape = vec![0.0; n];
+            f.distances_tape(x.clone(), &mut tape);
+            // Same argument as the gradient test: summation order only.
+            for (a, b) in fast.iter().zip(&tape) {
+                assert!((a - b).abs() <= 1e-5 * b.abs().max(1.0), "fused {a} vs tape {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn softplus_normals_are_unit_tape_gradients() {
+        let f = field(vec![], Activation::Softplus { beta: 100.0 });
+        let x = points(5);
+        let g = f.gradients(x.clone());
+        let col = |j: usize| x.column(j).to_vec();
+        let mut n = vec![Vec3::zeros(); 5];
+        f.normal_batch(Points::new(&col(0), &col(1), &col(2)), &mut n);
+        for (r, n) in g.outer_iter().zip(&n) {
+            let v = Vec3::new(r[0], r[1], r[2]);
+            assert!((n - v / v.norm()).norm() <= 1e-6);
         }
     }
 }

@@ -2,7 +2,7 @@
 //! R = 3, f = 2, up y, 20 views).
 
 use crate::Result;
-use crate::model::NeuralSdf;
+use crate::model::{GridSettings, NeuralSdf};
 use nsr_render::camera::{UpAxis, surround};
 use nsr_render::output::{to_rgb8, write_gif, write_png};
 use nsr_render::shade::shade_into;
@@ -39,7 +39,9 @@ pub fn render_cloud(points: &[Vec3], width: usize, height: usize, gif: &Path) ->
     write_turntable(gif, &frames)
 }
 
-/// The learned surface by sphere tracing, Lambert-shaded in a constant albedo (the course's `part_2.gif`).
+/// The learned surface by sphere tracing, Lambert-shaded in a constant albedo under a headlight (the light comes
+/// from each camera, so every visible part is lit; the course's `part_2.gif`). Traced through an occupancy grid
+/// built once for all views ([`NeuralSdf::skipping`]).
 pub fn render_surface(
     field: &NeuralSdf,
     settings: &TraceSettings,
@@ -48,13 +50,14 @@ pub fn render_surface(
     gif: &Path,
 ) -> Result<()> {
     let cams = cameras(width, height)?;
+    let fast = field.skipping(GridSettings::default());
     let mut frame = TraceImage::new(cams[0]);
     let mut colors = vec![Vec3::zeros(); width * height];
     let albedo = |_| Vec3::new(0.9, 0.85, 0.75);
-    let light = Shading::default_lambert();
     let mut frames = Vec::with_capacity(cams.len());
     for cam in &cams {
-        trace_into(field, cam, settings, &mut frame);
+        let light = Shading::Lambert { to_light: -cam.ray(width / 2, height / 2).dir, ambient: 0.15 };
+        trace_into(&fast, cam, settings, &mut frame);
         shade_into(&frame, &light, &albedo, Vec3::zeros(), &mut colors);
         frames.push(to_rgb8(&colors, width, height));
     }

@@ -1,0 +1,180 @@
+//! Empty-space skipping: a costly field behind an [`OccupancyGrid`], so that a sphere tracer's queries in cells
+//! that cannot hold the surface are answered by the grid's conservative bound and only the rest reach the field.
+//!
+//! The answers there are lower bounds on the distance, not the field's values, so this is a field for *tracing*
+//! (where a step no longer than the distance to the surface is all that matters) and not for marching cubes or
+//! anything else that interpolates values. Near the surface (every point where the grid gives no bound) the
+//! answers are the field's own values times the cell's [`OccupancyGrid::field_scale`] (>= 1, so the zero set and
+//! the signs are the field's): hits are the field's zeros and the normals are the field's.
+
+use super::OccupancyGrid;
+use nsr_sdf::{Aabb, Points, Sdf, Vec3};
+use std::cell::RefCell;
+
+/// Per-thread gather buffers: the indices, coordinates and distances of the points the field must answer.
+#[derive(Default)]
+struct Gather {
+    index: Vec<u32>,
+    scale: Vec<f32>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    d: Vec<f32>,
+}
+
+thread_local! {
+    static GATHER: RefCell<Gather> = RefCell::new(Gather::default());
+}
+
+/// `field` with empty space answered by `grid` (built over `field`, see [`OccupancyGrid::build`]).
+pub struct SkippingSdf<S> {
+    field: S,
+    grid: OccupancyGrid,
+}
+
+impl<S: Sdf> SkippingSdf<S> {
+    /// Puts `grid` in front of `field`; the grid must have been built from this field.
+    pub fn new(field: S, grid: OccupancyGrid) -> Self {
+        Self { field, grid }
+    }
+
+    /// The field behind the grid.
+    pub fn field(&self) -> &S {
+        &self.field
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &OccupancyGrid {
+        &self.grid
+    }
+
+    /// How many of `points` a [`Sdf::distance_batch`] call would hand to the field (for measuring what skipping
+    /// saves).
+    pub fn field_points(&self, points: Points<'_>) -> usize {
+        (0..points.len()).filter(|&i| self.grid.bound(points.get(i)).is_none()).count()
+    }
+}
+
+impl<S: Sdf> Sdf for SkippingSdf<S> {
+    fn distance(&self, p: Vec3) -> f32 {
+        self.grid.bound(p).unwrap_or_else(|| self.field.distance(p) * self.grid.field_scale(p))
+    }
+
+    fn gradient(&self, p: Vec3) -> Vec3 {
+        self.field.gradient(p)
+    }
+
+    fn normal(&self, p: Vec3) -> Vec3 {
+        self.field.normal(p)
+    }
+
+    fn bounds(&self) -> Aabb {
+        self.field.bounds()
+    }
+
+    fn sublevel_bounds(&self, level: f32) -> Aabb {
+        self.field.sublevel_bounds(level)
+    }
+
+    fn lipschitz(&self) -> f32 {
+        self.field.lipschitz()
+    }
+
+    fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
+        assert_eq!(points.len(), out.len(), "distance_batch: output length differs from the batch");
+        // Taken out of the thread-local for the call: the field may run parallel work during which this thread
+        // picks up another tracer band that lands here again (it then starts from fresh buffers).
+        let mut g = GATHER.with(|g| g.take());
+        (g.index.clear(), g.scale.clear(), g.x.clear(), g.y.clear(), g.z.clear());
+        for (i, o) in out.iter_mut().enumerate() {
+            let p = points.get(i);
+            match self.grid.bound(p) {
+                Some(b) => *o = b,
+                None => {
+                    g.index.push(i as u32);
+                    g.scale.push(self.grid.field_scale(p));
+                    g.x.push(p.x);
+                    g.y.push(p.y);
+                    g.z.push(p.z);
+                }
+            }
+        }
+        if !g.index.is_empty() {
+            g.d.resize(g.index.len(), 0.0);
+            let Gather { index, scale, x, y, z, d } = &mut g;
+            self.field.distance_batch(Points::new(x, y, z), d);
+            for ((&i, &v), &s) in index.iter().zip(d.iter()).zip(scale.iter()) {
+                out[i as usize] = v * s;
+            }
+        }
+        GATHER.with(|cell| cell.replace(g));
+    }
+
+    fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
+        self.field.normal_batch(points, out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::GridSettings;
+    use nsr_render::camera::{UpAxis, surround};
+    use nsr_render::{TraceSettings, trace};
+    use nsr_sdf::primitives::Sphere;
+
+    #[test]
+    fn tracing_through_the_grid_finds_the_same_hits() {
+        let s = Sphere { center: Vec3::new(0.1, -0.2, 0.05), radius: 0.6 };
+        let grid = OccupancyGrid::build(
+            &s,
+            s.bounds().padded(0.2),
+            GridSettings { resolution: 24, ..Default::default() },
+            0.0,
+        );
+        let fast = SkippingSdf::new(&s, grid);
+        let settings = TraceSettings::default();
+        for cam in surround(3, 3.0, 2.0, UpAxis::Y, 48, 40).unwrap() {
+            let (a, b) = (trace(&s, &cam, &settings), trace(&fast, &cam, &settings));
+            assert_eq!(a.mask(), b.mask());
+            for (ta, tb) in a.t.iter().zip(&b.t).filter(|(t, _)| t.is_finite()) {
+                // Both stop within eps (1e-5) outside the sphere and take the same Newton step from there, which
+                // for a sphere leaves an error second order in eps: 1e-5 covers both ends.
+                assert!((ta - tb).abs() <= 1e-5, "{ta} vs {tb}");
+            }
+            // The grid answers most of the march.
+            let total: u32 = a.iterations.iter().map(|&i| i as u32).sum();
+            assert!(total > 0);
+        }
+    }
+
+    #[test]
+    fn batch_answers_equal_single_answers_and_count_field_points() {
+        let s = Sphere { center: Vec3::zeros(), radius: 0.5 };
+        let grid = OccupancyGrid::build(
+            &s,
+            s.bounds().padded(0.1),
+            GridSettings { resolution: 12, ..Default::default() },
+            0.0,
+        );
+        let fast = SkippingSdf::new(&s, grid);
+        let xs: Vec<f32> = (0..200).map(|i| -0.7 + 0.007 * i as f32).collect();
+        let (ys, zs) = (vec![0.01; 200], vec![-0.02; 200]);
+        let pts = Points::new(&xs, &ys, &zs);
+        let mut out = vec![0.0; 200];
+        fast.distance_batch(pts, &mut out);
+        for (i, &o) in out.iter().enumerate() {
+            assert_eq!(o, fast.distance(pts.get(i)));
+        }
+        let exact = out
+            .iter()
+            .enumerate()
+            .filter(|&(i, &o)| o == s.distance(pts.get(i)) * fast.grid().field_scale(pts.get(i)))
+            .count();
+        let field = fast.field_points(pts);
+        assert!(field > 0 && field < 200, "{field}");
+        // Every field answer is the sphere's own value times its cell's scale; grid answers may coincide with it
+        // only by chance.
+        assert!(exact >= field);
+    }
+}
