@@ -1,6 +1,8 @@
 //! The `nsr` binary end to end: a real render from a built-in config, and every kind of bad input giving a
 //! one-line error that names the key, exit code 2 and no panic.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -14,16 +16,9 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// Asserts a clean failure: exit code 2, one line on stderr containing every `needle`, no panic.
+/// Asserts that `nsr` with `args` fails cleanly with a one-line error holding every needle.
 fn fails_with(args: &[&str], needles: &[&str]) {
-    let out = nsr(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "args {args:?}: expected one line, got {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "args {args:?}: `{n}` missing from {err}");
-    }
+    common::assert_one_line_error(&nsr(args), args, needles);
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! summary and checkpoints; `nsr mesh` and `nsr eval` read the checkpoint; a run killed with SIGKILL at arbitrary
 //! moments resumes from its last checkpoint; bad input is one line with exit code 2.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -166,21 +168,14 @@ fn killed_runs_resume_from_their_last_checkpoint() {
     let out = run(&small_args(&dir, &[&format!("training.num_epochs={target}"), "training.resume=true"]));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains(&format!("resuming from")) && err.contains(&format!("at epoch {last_epoch}")), "{err}");
+    assert!(err.contains("resuming from") && err.contains(&format!("at epoch {last_epoch}")), "{err}");
     assert_eq!(summary(&dir)["epochs"], target);
     std::fs::remove_dir_all(dir).ok();
 }
 
-/// Asserts a clean failure: exit code 2, one line on stderr containing every `needle`, no panic.
+/// Asserts that `nsr` with `args` fails cleanly with a one-line error holding every needle.
 fn fails_with(args: &[String], needles: &[&str]) {
-    let out = run(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "args {args:?}: expected one line, got {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "args {args:?}: `{n}` missing from {err}");
-    }
+    common::assert_one_line_error(&run(args), args, needles);
 }
 
 #[test]

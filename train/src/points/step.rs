@@ -74,13 +74,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
     let mut grads: Vec<Array2<f32>> = net.params.iter().map(|p| Array2::zeros(p.value().dim())).collect();
     let mut terms = Losses::default();
     {
-        let layers = (0..net.params.len() / 2)
-            .map(|l| {
-                let b = net.params.at(2 * l + 1).value();
-                (net.params.at(2 * l).value().view(), b.as_slice().expect("biases are standard layout"))
-            })
-            .collect();
-        let mlp = ReluMlp { layers, skips: &net.config.skips };
+        let mlp = relu_mlp(net);
         let fwd = step_forward(&mlp, e_plain.view(), e_grad.view());
         let g = enc.pullback(with_grad.view(), fwd.grad_eikonal.view());
         let offset = if use_normals { n_s } else { 0 };
@@ -140,6 +134,17 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
     terms
 }
 
+/// The network's weights as the fused pass takes them.
+fn relu_mlp(net: &SdfNetwork) -> ReluMlp<'_> {
+    let layers = (0..net.params.len() / 2)
+        .map(|l| {
+            let b = net.params.at(2 * l + 1).value();
+            (net.params.at(2 * l).value().view(), b.as_slice().expect("biases are standard layout"))
+        })
+        .collect();
+    ReluMlp { layers, skips: &net.config.skips }
+}
+
 /// One step of the course's sphere pretraining, `mean (d(p) - (|p| - 1))^2` on `points`; returns the loss.
 pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
     let target: Vec<f32> = points.outer_iter().map(|p| p.dot(&p).sqrt() - 1.0).collect();
@@ -150,13 +155,7 @@ pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
         let none = Array2::<f32>::zeros((0, enc.width()));
         let mut grads: Vec<Array2<f32>> = net.params.iter().map(|p| Array2::zeros(p.value().dim())).collect();
         let loss = {
-            let layers = (0..net.params.len() / 2)
-                .map(|l| {
-                    let b = net.params.at(2 * l + 1).value();
-                    (net.params.at(2 * l).value().view(), b.as_slice().expect("biases are standard layout"))
-                })
-                .collect();
-            let mlp = ReluMlp { layers, skips: &net.config.skips };
+            let mlp = relu_mlp(net);
             let fwd = step_forward(&mlp, e.view(), none.view());
             let cot: Vec<f32> = fwd.d_surface.iter().zip(&target).map(|(d, t)| 2.0 * (d - t) / n).collect();
             step_backward(&mlp, &fwd, &cot, &[], none.view(), &mut grads);

@@ -1,0 +1,15 @@
+//! Helpers shared by the CLI tests.
+
+use std::process::Output;
+
+/// Asserts a clean failure of `out` (from running `args`): exit code 2, one line on stderr containing every
+/// `needle`, no panic.
+pub fn assert_one_line_error(out: &Output, args: &[impl std::fmt::Debug], needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "args {args:?}: expected one line, got {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "args {args:?}: `{n}` missing from {err}");
+    }
+}
