@@ -1,5 +1,7 @@
-//! W2 of SPEC section 5: one training step of the `points` config on the generic tape, and the
-//! MLP's no-grad forward over a 131072-point rendering chunk.
+//! The parts of SPEC W2 that live in this crate: one training step of the `points` config on the generic tape
+//! beside the hand-scheduled fused pass (group `fused`), and the MLP's no-grad forward over a 131072-point
+//! rendering chunk (group `mlp`). The trainer's full step, encoding included, is `w2/points_step` in
+//! `nsr-train`'s benches.
 //!
 //! Network (SPEC `points`): harmonic encoding with 4 frequencies (27 inputs), 6 hidden layers of
 //! 128 with ReLU, a linear output. Step: 4096 surface points (loss mean |d|) and 4096 random
@@ -132,11 +134,6 @@ fn bench(c: &mut Criterion) {
     let mut adam = Adam::new(1e-4);
     let surface = rng.array((BATCH, 3), -1.0, 1.0);
     let random = rng.array((BATCH, 3), -4.0, 4.0);
-    let mut group = c.benchmark_group("w2");
-    group.sample_size(20);
-    group.bench_function("points_step", |b| b.iter(|| black_box(step(&mut ps, &mut adam, &surface, &random))));
-    group.finish();
-
     let features = |x: &Array2<f32>| {
         let tape = Tape::<f32>::new();
         tape.no_grad(|| encode(&tape.constant(x.clone())).value().clone())
