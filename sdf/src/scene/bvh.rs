@@ -146,7 +146,7 @@ impl Bvh {
             g.norm_squared()
         };
         let limit2 = limit * limit;
-        if self.nodes.is_empty() || !(gap2(&self.nodes[0].bounds) <= limit2) {
+        if self.nodes.is_empty() || gap2(&self.nodes[0].bounds) > limit2 {
             return true;
         }
         let mut stack = [0u32; STACK];
