@@ -1,6 +1,6 @@
 # The toolkit's faster recipe for the `points` fit (README, "Fitting a point cloud"): geometric initialisation
-# instead of sphere pretraining, 6 harmonic frequencies instead of 4, a 10x higher learning rate that decays
-# slowly. Same network width and depth, same losses and weights, same data as `points`.
+# (the network starts as the distance to a sphere of radius 0.5) instead of sphere pretraining. Everything else
+# (network, losses and weights, learning rate and schedule, data) is the course's, as in `points`.
 seed: 1
 type: train_points
 
@@ -26,8 +26,8 @@ renderer:
 training:
   num_epochs: 5000
   batch_size: 4096
-  lr: 0.001
-  lr_scheduler_step_size: 400
+  lr: 0.0001
+  lr_scheduler_step_size: 50
   lr_scheduler_gamma: 0.8
   pretrain_iters: 0
   init:
@@ -48,7 +48,7 @@ training:
 
 implicit_function:
   type: neural_surface
-  n_harmonic_functions_xyz: 6
+  n_harmonic_functions_xyz: 4
   n_layers_distance: 6
   n_hidden_neurons_distance: 128
   append_distance: []
