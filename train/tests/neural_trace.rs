@@ -41,7 +41,10 @@ fn reference_trace(field: &NeuralSdf, cam: &Camera, pixels: &[(usize, usize)]) -
             let steps = ((t1 - t0) / REF_STEP).ceil() as usize;
             for s in 0..=steps {
                 let p = r.at((t0 + s as f32 * REF_STEP).min(t1));
-                (xs.push(p.x), ys.push(p.y), zs.push(p.z), owner.push((k, s)));
+                xs.push(p.x);
+                ys.push(p.y);
+                zs.push(p.z);
+                owner.push((k, s));
             }
         }
     }

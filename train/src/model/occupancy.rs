@@ -11,7 +11,12 @@
 //!
 //! `L` is measured, not proven: `safety` times the steepest secant between neighbouring cell centres (the slope
 //! at the grid's own scale, which is the scale the bound extrapolates over) or any steeper gradient the caller
-//! measured elsewhere; `safety` covers slopes steeper than those between samples.
+//! measured elsewhere; `safety` covers slopes steeper than those between samples. Each cell also has a local slope,
+//! the steepest secant to its 26 neighbours: times `safety` it bounds the field over the 3 x 3 x 3 block around the
+//! cell, so `r` is also at least `min(|d(c)| / (safety local), 1.5 cells)`. Trained networks are flat in places
+//! (slopes of 0.2 - 0.5), where the local radius is what makes cells empty. In the cells left to the field, its
+//! value is scaled by the inverse local slope ([`OccupancyGrid::field_scale`]) so the tracer's steps there are
+//! not shortened by the same flatness.
 
 use nsr_sdf::{Aabb, Points, Sdf, Vec3};
 

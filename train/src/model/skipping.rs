@@ -85,7 +85,10 @@ impl<S: Sdf> Sdf for SkippingSdf<S> {
         // Taken out of the thread-local for the call: the field may run parallel work during which this thread
         // picks up another tracer band that lands here again (it then starts from fresh buffers).
         let mut g = GATHER.with(|g| g.take());
-        (g.index.clear(), g.scale.clear(), g.x.clear(), g.y.clear(), g.z.clear());
+        for v in [&mut g.scale, &mut g.x, &mut g.y, &mut g.z] {
+            v.clear();
+        }
+        g.index.clear();
         for (i, o) in out.iter_mut().enumerate() {
             let p = points.get(i);
             match self.grid.bound(p) {
