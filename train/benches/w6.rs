@@ -1,5 +1,6 @@
 //! W6: sphere tracing the trained bunny network, one 256 x 256 frame (SPEC: R = 3, f = 2, up y, 64 iterations),
-//! on the network in `tests/data/bunny_points`.
+//! on the network in `tests/data/bunny_points` (or the checkpoint named by `$NSR_W6_CHECKPOINT`, to compare
+//! networks).
 //!
 //! `w6/bunny_frame_256` traces through the occupancy grid (built once, outside the timing; `w6/grid_build` times
 //! the build, `w6/bunny_frame_256_with_build` both together); `w6/bunny_frame_256_plain` is the network alone.
@@ -12,7 +13,9 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 fn w6(c: &mut Criterion) {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bunny_points");
+    let path = std::env::var_os("NSR_W6_CHECKPOINT")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bunny_points"));
     let (field, _) = load_field(&path).expect("the test network");
     let cam = cameras(256, 256).expect("SPEC cameras")[0];
     let settings = TraceSettings { max_iters: 64, ..TraceSettings::default() };
