@@ -244,10 +244,10 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
         if stopped_by_time {
             break;
         }
-        if t.checkpoint_interval > 0 && epoch % t.checkpoint_interval == 0 {
+        if t.checkpoint_interval > 0 && epoch.is_multiple_of(t.checkpoint_interval) {
             save(&ckpt_dir, &run, &net, &adam, &rng, epoch, steps)?;
         }
-        if t.render_interval > 0 && epoch % t.render_interval == 0 && epoch < t.num_epochs {
+        if t.render_interval > 0 && epoch.is_multiple_of(t.render_interval) && epoch < t.num_epochs {
             let field = NeuralSdf::new(&net, surface_box);
             render_surface(&field, &settings, w, h, &out.join("part_2.gif"))?;
             let loss = losses.map_or(f32::NAN, |l| l.total);
