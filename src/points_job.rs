@@ -2,7 +2,7 @@
 //! `nsr_train::points`, which holds the flow.
 
 use anyhow::{Context, Result, bail};
-use nsr_render::mesh::{MarchingCubes, PlyFormat, save_ply};
+use nsr_render::mesh::{MarchingCubes, Mesh, PlyFormat, save_ply};
 use nsr_sdf::{Aabb, Vec3};
 use nsr_train::data::{LoadOptions, load_point_cloud};
 use nsr_train::eval::{ChamferOptions, chamfer_mesh};
@@ -33,19 +33,7 @@ pub fn run(cfg: PointsConfig, out: &Path) -> Result<()> {
 /// `nsr mesh`: marching cubes of a checkpoint's network over its surface box, written as PLY with normals, in
 /// the cloud file's coordinates.
 pub fn mesh(checkpoint: &Path, resolution: usize, bounds: Option<&[f32]>, out: &Path, ascii: bool) -> Result<()> {
-    let (field, run) = load_field(checkpoint)?;
-    let centre = Vec3::from(run.centre);
-    let mut mesh = match bounds {
-        None => extract_mesh(&field, resolution)?,
-        Some(b) => {
-            let (lo, hi) = (Vec3::new(b[0], b[1], b[2]) - centre, Vec3::new(b[3], b[4], b[5]) - centre);
-            if !(0..3).all(|j| lo[j].is_finite() && hi[j].is_finite() && lo[j] < hi[j]) {
-                bail!("--bounds: expected x0 y0 z0 x1 y1 z1 with each min < max, got {b:?}");
-            }
-            MarchingCubes::new(resolution, Aabb::new(lo, hi)).extract(&field)?
-        }
-    };
-    mesh.vertices.iter_mut().for_each(|v| *v += centre);
+    let mesh = checkpoint_mesh(checkpoint, resolution, bounds)?;
     let format = if ascii { PlyFormat::Ascii } else { PlyFormat::BinaryLittleEndian };
     save_ply(&mesh, out, format)?;
     let topo = mesh.topology();
@@ -59,13 +47,29 @@ pub fn mesh(checkpoint: &Path, resolution: usize, bounds: Option<&[f32]>, out: &
     Ok(())
 }
 
+/// Marching cubes of a checkpoint's network in the cloud file's coordinates, over `bounds` (`x0 y0 z0 x1 y1 z1`,
+/// file coordinates) or the checkpoint's surface box.
+fn checkpoint_mesh(checkpoint: &Path, resolution: usize, bounds: Option<&[f32]>) -> Result<Mesh> {
+    let (field, run) = load_field(checkpoint)?;
+    let centre = Vec3::from(run.centre);
+    let mut mesh = match bounds {
+        None => extract_mesh(&field, resolution)?,
+        Some(b) => {
+            let (lo, hi) = (Vec3::new(b[0], b[1], b[2]) - centre, Vec3::new(b[3], b[4], b[5]) - centre);
+            if !(0..3).all(|j| lo[j].is_finite() && hi[j].is_finite() && lo[j] < hi[j]) {
+                bail!("--bounds: expected x0 y0 z0 x1 y1 z1 with each min < max, got {b:?}");
+            }
+            MarchingCubes::new(resolution, Aabb::new(lo, hi)).extract(&field)?
+        }
+    };
+    mesh.vertices.iter_mut().for_each(|v| *v += centre);
+    Ok(mesh)
+}
+
 /// `nsr eval`: the Chamfer distance (SPEC section 4) between a checkpoint's mesh and a point file, printed and
 /// written as JSON.
 pub fn eval(checkpoint: &Path, points: &Path, options: &EvalOptions) -> Result<()> {
-    let (field, run) = load_field(checkpoint)?;
-    let mut mesh = extract_mesh(&field, options.resolution)?;
-    let centre = Vec3::from(run.centre);
-    mesh.vertices.iter_mut().for_each(|v| *v += centre);
+    let mesh = checkpoint_mesh(checkpoint, options.resolution, None)?;
     let cloud = load_point_cloud(points, &LoadOptions { npz_key: options.key.clone(), npz_normals_key: None })?;
     let cloud = cloud.strided(options.start, options.every.max(1));
     let c = chamfer_mesh(&mesh, &cloud.points, &ChamferOptions::default())

@@ -65,12 +65,7 @@ impl NeuralSdf {
     }
 
     fn relu_mlp(&self) -> ReluMlp<'_> {
-        let layers = (0..=self.config.hidden_layers)
-            .map(|l| {
-                (self.weights[2 * l].view(), self.weights[2 * l + 1].as_slice().expect("biases are standard layout"))
-            })
-            .collect();
-        ReluMlp { layers, skips: &self.config.skips }
+        super::relu_mlp(&self.weights, &self.config.skips)
     }
 
     /// Distances of a plain ReLU stack through the fused inference path, inputs in this thread's buffers.

@@ -9,6 +9,6 @@ mod skipping;
 
 pub use encoding::Harmonic;
 pub use field::NeuralSdf;
-pub use network::{Activation, Init, NetworkConfig, SdfNetwork, bias_name, forward_var, weight_name};
+pub use network::{Activation, Init, NetworkConfig, SdfNetwork, bias_name, forward_var, relu_mlp, weight_name};
 pub use occupancy::{GridSettings, OccupancyGrid};
 pub use skipping::SkippingSdf;

@@ -7,6 +7,7 @@
 
 use super::Harmonic;
 use crate::{Error, Result};
+use nsr_autodiff::fused::ReluMlp;
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::{ParamSet, Real, Var, concat};
 use rand::Rng;
@@ -182,6 +183,16 @@ impl SdfNetwork {
         }
         Ok(Self { config, params })
     }
+}
+
+/// Weights in layer order (`w0, b0, w1, b1, ...`) as the fused passes of `nsr_autodiff::fused` take them.
+pub fn relu_mlp<'a>(weights: impl IntoIterator<Item = &'a Array2<f32>>, skips: &'a [usize]) -> ReluMlp<'a> {
+    let weights: Vec<&Array2<f32>> = weights.into_iter().collect();
+    let layers = weights
+        .chunks_exact(2)
+        .map(|wb| (wb[0].view(), wb[1].as_slice().expect("biases are standard layout")))
+        .collect();
+    ReluMlp { layers, skips }
 }
 
 /// One standard normal sample (Box-Muller; two uniforms per sample keeps it stateless).

@@ -80,7 +80,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
         let offset = if use_normals { n_s } else { 0 };
 
         // Surface term: d/dd mean |d| = sign(d) / N.
-        let surface_d: Vec<f32> = if use_normals { fwd.d_eikonal[..n_s].to_vec() } else { fwd.d_surface.clone() };
+        let surface_d: &[f32] = if use_normals { &fwd.d_eikonal[..n_s] } else { &fwd.d_surface };
         terms.surface = surface_d.iter().map(|d| d.abs()).sum::<f32>() / n_s as f32;
         let cot_surface: Vec<f32> = surface_d.iter().map(|&d| sign(d) / n_s as f32).collect();
 
@@ -136,13 +136,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
 
 /// The network's weights as the fused pass takes them.
 fn relu_mlp(net: &SdfNetwork) -> ReluMlp<'_> {
-    let layers = (0..net.params.len() / 2)
-        .map(|l| {
-            let b = net.params.at(2 * l + 1).value();
-            (net.params.at(2 * l).value().view(), b.as_slice().expect("biases are standard layout"))
-        })
-        .collect();
-    ReluMlp { layers, skips: &net.config.skips }
+    crate::model::relu_mlp(net.params.iter().map(|p| p.value()), &net.config.skips)
 }
 
 /// One step of the course's sphere pretraining, `mean (d(p) - (|p| - 1))^2` on `points`; returns the loss.

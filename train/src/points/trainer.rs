@@ -198,16 +198,16 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
         save(&ckpt_dir, &run, &net, &adam, &rng, epoch, steps)?;
     }
 
-    let train_points: Vec<Vec3> = clouds.train.points.clone();
-    let normals = clouds.train.normals.clone().filter(|_| t.normal_weight > 0.0);
+    let train_points = &clouds.train.points;
+    let normals = clouds.train.normals.as_ref().filter(|_| t.normal_weight > 0.0);
     let mut progress = Progress::new("points", epoch, t.num_epochs, steps);
     let mut losses: Option<Losses> = None;
     let mut stopped_by_time = false;
     while epoch < t.num_epochs {
         adam.lr = t.lr * t.lr_scheduler_gamma.powi((epoch / t.lr_scheduler_step_size) as i32);
         for idx in epoch_batches(&mut rng, train_points.len(), t.batch_size) {
-            let surface = gather(&train_points, &idx);
-            let nrm: Option<Array2<f32>> = normals.as_ref().map(|n| gather(n, &idx));
+            let surface = gather(train_points, &idx);
+            let nrm: Option<Array2<f32>> = normals.map(|n| gather(n, &idx));
             let random = uniform_points(&mut rng, &bounds, t.batch_size);
             let batch =
                 Batch { surface: surface.view(), normals: nrm.as_ref().map(|n| n.view()), random: random.view() };

@@ -8,7 +8,7 @@ use nsr_render::output::{to_rgb8, write_gif, write_png};
 use nsr_render::shade::shade_into;
 use nsr_render::splat::splat_points;
 use nsr_render::{Camera, Shading, TraceImage, TraceSettings, trace_into};
-use nsr_sdf::Vec3;
+use nsr_sdf::{Aabb, Vec3};
 use std::path::Path;
 
 /// Views per turntable.
@@ -28,10 +28,9 @@ fn write_turntable(gif: &Path, frames: &[image::RgbImage]) -> Result<()> {
 /// The cloud as discs coloured by position (the course's `part_2_input.gif`).
 pub fn render_cloud(points: &[Vec3], width: usize, height: usize, gif: &Path) -> Result<()> {
     let radius = 0.004 * width.min(height) as f32;
-    let (lo, hi) =
-        points.iter().fold((Vec3::repeat(f32::MAX), Vec3::repeat(f32::MIN)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
-    let span = (hi - lo).map(|v| v.max(1e-12));
-    let color = |p: Vec3| (p - lo).component_div(&span).map(|v| 0.15 + 0.85 * v);
+    let b = Aabb::from_points(points.iter().copied());
+    let span = (b.max - b.min).map(|v| v.max(1e-12));
+    let color = |p: Vec3| (p - b.min).component_div(&span).map(|v| 0.15 + 0.85 * v);
     let frames: Vec<_> = cameras(width, height)?
         .iter()
         .map(|c| to_rgb8(&splat_points(c, points, radius, color), width, height))
