@@ -4,16 +4,20 @@
 //! batch sizes (131072 points x 128 features = 64 MiB per activation) every layer streams its
 //! input and output through main memory and faults in fresh pages. Here each worker thread
 //! runs a chunk of rows through *all* layers in two ping-pong buffers that stay in its L2 and
-//! are reused between calls, so the cost is the GEMMs' arithmetic. Tested against the generic
-//! tape (`tests/fused.rs`).
+//! are reused between calls, so the cost is the GEMMs' arithmetic. The weights are packed
+//! once ([`DenseStack::new`]) for the training step's row kernel, which folds bias and ReLU
+//! into its epilogue; a 1-wide output layer is a dot product per row, not a GEMM that would
+//! use one lane in 32. Tested against the generic tape (`tests/fused.rs`).
 
+use super::rows::{Epilogue, Operand, matvec, times};
+use crate::gemm::{self, Kernel};
 use crate::par::{SendPtr, for_ranges};
 use ndarray::{ArrayView2, ArrayViewMut2};
 use std::cell::RefCell;
 
-/// Rows per chunk: two 1024 x 128 f32 buffers (1 MiB) fit the 2 MiB L2 beside the packed
-/// weights, and the per-chunk packing of a 128 x 128 weight is ~2% of that chunk's GEMM.
-pub const CHUNK_ROWS: usize = 1024;
+/// Rows per chunk: two 256 x 128 f32 buffers (256 KiB) stay in L2 beside the packed weights,
+/// and a 12-row register tile divides all but 4 of them.
+pub const CHUNK_ROWS: usize = 256;
 
 /// One dense layer `y = act(x W + b)`.
 #[derive(Clone, Copy)]
@@ -26,71 +30,135 @@ pub struct Dense<'a> {
     pub relu: bool,
 }
 
+/// A layer as [`DenseStack`] holds it.
+struct Layer {
+    /// Packed weight (for every layer but a 1-wide one).
+    weight: Option<Operand>,
+    /// The weight column of a 1-wide layer.
+    column: Vec<f32>,
+    bias: Vec<f32>,
+    relu: bool,
+    ins: usize,
+    outs: usize,
+}
+
+/// A stack of dense layers prepared for [`DenseStack::forward`]: weights packed once, so
+/// callers that evaluate a network many times on small batches (a sphere tracer's bands) do
+/// not repack them per call.
+pub struct DenseStack {
+    kernel: Kernel,
+    layers: Vec<Layer>,
+}
+
 thread_local! {
     static BUFFERS: RefCell<(Vec<f32>, Vec<f32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
 }
 
-/// Runs `x` (`m x in`) through `layers` into `out` (`m x out`, row-major), split over the
-/// cores by row chunks, denormals flushed.
+impl DenseStack {
+    /// Packs `layers` for the process's GEMM kernel ([`gemm::kernel`]).
+    ///
+    /// # Panics
+    /// If `layers` is empty, the shapes do not chain, or a bias length differs from its layer's width.
+    pub fn new(layers: &[Dense<'_>]) -> DenseStack {
+        assert!(!layers.is_empty(), "no layers");
+        let kernel = gemm::kernel();
+        let mut width = layers[0].weight.nrows();
+        let layers = layers
+            .iter()
+            .map(|l| {
+                assert_eq!(l.weight.nrows(), width, "layer input width");
+                assert_eq!(l.bias.len(), l.weight.ncols(), "bias length");
+                let (ins, outs) = l.weight.dim();
+                width = outs;
+                let column = if outs == 1 { l.weight.column(0).to_vec() } else { Vec::new() };
+                Layer {
+                    weight: (outs > 1).then(|| Operand::new(kernel, l.weight)),
+                    column,
+                    bias: l.bias.to_vec(),
+                    relu: l.relu,
+                    ins,
+                    outs,
+                }
+            })
+            .collect();
+        DenseStack { kernel, layers }
+    }
+
+    /// Input width.
+    pub fn inputs(&self) -> usize {
+        self.layers[0].ins
+    }
+
+    /// Output width.
+    pub fn outputs(&self) -> usize {
+        self.layers[self.layers.len() - 1].outs
+    }
+
+    /// Runs `x` (`m x in`) through the layers into `out` (`m x out`, row-major), split over
+    /// the cores by row chunks, denormals flushed.
+    ///
+    /// # Panics
+    /// If `x` or `out` have the wrong width, the row counts differ, or `out` is not row-major.
+    pub fn forward(&self, x: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>) {
+        let m = x.nrows();
+        assert_eq!(x.ncols(), self.inputs(), "input width");
+        assert_eq!(out.dim(), (m, self.outputs()), "output shape");
+        assert!(out.is_standard_layout(), "output must be row-major");
+        // The row kernel reads rows as contiguous floats.
+        let x = x.as_standard_layout();
+        let widest = self.layers.iter().map(|l| l.outs).max().unwrap_or(0);
+        let n_out = self.outputs();
+        let dst = SendPtr(out.as_mut_ptr());
+        for_ranges(m.div_ceil(CHUNK_ROWS), 1, |range| {
+            BUFFERS.with(|b| {
+                let (ping, pong) = &mut *b.borrow_mut();
+                ping.resize(CHUNK_ROWS * widest, 0.0);
+                pong.resize(CHUNK_ROWS * widest, 0.0);
+                for c in range {
+                    let r0 = c * CHUNK_ROWS;
+                    let rows = CHUNK_ROWS.min(m - r0);
+                    let mut input = x.slice(ndarray::s![r0..r0 + rows, ..]);
+                    let (mut cur, mut other): (&mut Vec<f32>, &mut Vec<f32>) = (ping, pong);
+                    for (li, l) in self.layers.iter().enumerate() {
+                        if li + 1 == self.layers.len() {
+                            // SAFETY: rows r0..r0+rows of the row-major output belong to this chunk only.
+                            let o = unsafe { ArrayViewMut2::from_shape_ptr((rows, n_out), dst.get().add(r0 * n_out)) };
+                            self.layer(input, l, o);
+                        } else {
+                            let o = ArrayViewMut2::from_shape((rows, l.outs), &mut cur[..rows * l.outs])
+                                .expect("buffer size");
+                            self.layer(input, l, o);
+                            std::mem::swap(&mut cur, &mut other);
+                            input =
+                                ArrayView2::from_shape((rows, l.outs), &other[..rows * l.outs]).expect("buffer size");
+                        }
+                    }
+                }
+            });
+        });
+    }
+
+    fn layer(&self, x: ArrayView2<'_, f32>, l: &Layer, mut out: ArrayViewMut2<'_, f32>) {
+        match &l.weight {
+            Some(w) => {
+                times(self.kernel, x, w, out, Epilogue { bias: Some(&l.bias), relu: l.relu, ..Epilogue::default() })
+            }
+            None => {
+                let d = out.as_slice_mut().expect("one contiguous column");
+                matvec(d, x, &l.column, l.bias[0]);
+                if l.relu {
+                    d.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
+                }
+            }
+        }
+    }
+}
+
+/// Runs `x` (`m x in`) through `layers` into `out` (`m x out`, row-major): [`DenseStack::new`]
+/// then [`DenseStack::forward`], for callers that evaluate a network once.
 ///
 /// # Panics
 /// If the layer shapes do not chain, or `out` has the wrong shape or is not row-major.
-pub fn forward(x: ArrayView2<'_, f32>, layers: &[Dense<'_>], mut out: ArrayViewMut2<'_, f32>) {
-    assert!(!layers.is_empty(), "no layers");
-    let m = x.nrows();
-    let mut width = x.ncols();
-    for l in layers {
-        assert_eq!(l.weight.nrows(), width, "layer input width");
-        assert_eq!(l.bias.len(), l.weight.ncols(), "bias length");
-        width = l.weight.ncols();
-    }
-    assert_eq!(out.dim(), (m, width), "output shape");
-    assert!(out.is_standard_layout(), "output must be row-major");
-    let widest = layers.iter().map(|l| l.weight.ncols()).max().unwrap_or(0);
-    let n_out = width;
-    let dst = SendPtr(out.as_mut_ptr());
-    let chunks = m.div_ceil(CHUNK_ROWS);
-    for_ranges(chunks, 1, |range| {
-        BUFFERS.with(|b| {
-            let (ping, pong) = &mut *b.borrow_mut();
-            ping.resize(CHUNK_ROWS * widest, 0.0);
-            pong.resize(CHUNK_ROWS * widest, 0.0);
-            for c in range {
-                let r0 = c * CHUNK_ROWS;
-                let rows = CHUNK_ROWS.min(m - r0);
-                let mut input = x.slice(ndarray::s![r0..r0 + rows, ..]);
-                let mut cur: &mut Vec<f32> = ping;
-                let mut other: &mut Vec<f32> = pong;
-                for (li, l) in layers.iter().enumerate() {
-                    let w = l.weight.ncols();
-                    if li + 1 == layers.len() {
-                        // SAFETY: rows r0..r0+rows of the row-major output belong to this chunk only.
-                        let o = unsafe { ArrayViewMut2::from_shape_ptr((rows, n_out), dst.get().add(r0 * n_out)) };
-                        layer(input, l, o);
-                    } else {
-                        let o = ArrayViewMut2::from_shape((rows, w), &mut cur[..rows * w]).expect("buffer size");
-                        layer(input, l, o);
-                        std::mem::swap(&mut cur, &mut other);
-                        input = ArrayView2::from_shape((rows, w), &other[..rows * w]).expect("buffer size");
-                    }
-                }
-            }
-        });
-    });
-}
-
-fn layer(x: ArrayView2<'_, f32>, l: &Dense<'_>, out: ArrayViewMut2<'_, f32>) {
-    match crate::gemm::kernel() {
-        #[cfg(target_arch = "x86_64")]
-        crate::gemm::Kernel::Avx512 => crate::gemm::avx512::sgemm_ex(
-            1.0,
-            x,
-            l.weight,
-            0.0,
-            out,
-            crate::gemm::avx512::Epilogue { bias: Some(l.bias), relu: l.relu },
-            false,
-        ),
-        _ => crate::gemm::gemm_bias_act_portable(x, l.weight, l.bias, l.relu, out),
-    }
+pub fn forward(x: ArrayView2<'_, f32>, layers: &[Dense<'_>], out: ArrayViewMut2<'_, f32>) {
+    DenseStack::new(layers).forward(x, out)
 }

@@ -6,8 +6,11 @@
 //! gradient, for normals and the eikonal term) and [`Harmonic::pushforward`] (a point cotangent
 //! to a feature cotangent, for differentiating that term again).
 
-use nsr_autodiff::ndarray::{Array2, ArrayView2, ArrayViewMut2};
+use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2, Zip};
 use nsr_autodiff::{Real, Var, concat};
+
+/// Rows from which the encoding and its Jacobian split over the cores (below, a fork costs more than it saves).
+const PARALLEL_ROWS: usize = 2048;
 
 /// The encoding with `freqs` frequencies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -22,11 +25,11 @@ impl Harmonic {
         6 * self.freqs + 3
     }
 
-    /// Encodes `points` (`N x 3`) into `out` (`N x width`).
+    /// Encodes `points` (`N x 3`) into `out` (`N x width`), rows split over the cores when there are many.
     pub fn encode_into(&self, points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>) {
         let n = self.freqs;
         assert_eq!(out.dim(), (points.nrows(), self.width()), "encoding output shape");
-        for (p, mut o) in points.outer_iter().zip(out.outer_iter_mut()) {
+        let row = |p: ArrayView1<'_, f32>, mut o: ArrayViewMut1<'_, f32>| {
             for j in 0..3 {
                 let mut f = 1.0f32;
                 for k in 0..n {
@@ -37,6 +40,12 @@ impl Harmonic {
                 }
                 o[6 * n + j] = p[j];
             }
+        };
+        let zip = Zip::from(points.rows()).and(out.rows_mut());
+        if points.nrows() >= PARALLEL_ROWS {
+            zip.par_for_each(row);
+        } else {
+            zip.for_each(row);
         }
     }
 
@@ -66,38 +75,63 @@ impl Harmonic {
 
     /// `dL/dx` from `dL/dfeatures` (`N x width`) at `points`: the Jacobian transposed.
     pub fn pullback(&self, points: ArrayView2<'_, f32>, feature_grad: ArrayView2<'_, f32>) -> Array2<f32> {
+        self.pullback_encoded(self.encode(points).view(), feature_grad)
+    }
+
+    /// [`Harmonic::pullback`] at points already encoded (`features`, `N x width`): the Jacobian's
+    /// sines and cosines are the features themselves, so none is computed again.
+    pub fn pullback_encoded(&self, features: ArrayView2<'_, f32>, feature_grad: ArrayView2<'_, f32>) -> Array2<f32> {
         let n = self.freqs;
-        let mut out = Array2::zeros((points.nrows(), 3));
-        for ((p, g), mut o) in points.outer_iter().zip(feature_grad.outer_iter()).zip(out.outer_iter_mut()) {
+        assert_eq!(features.dim(), feature_grad.dim(), "features and their gradient differ in shape");
+        let mut out = Array2::zeros((features.nrows(), 3));
+        let row = |e: ArrayView1<'_, f32>, g: ArrayView1<'_, f32>, mut o: ArrayViewMut1<'_, f32>| {
             for j in 0..3 {
                 let mut acc = g[6 * n + j];
                 let mut f = 1.0f32;
                 for k in 0..n {
-                    let (s, c) = (f * p[j]).sin_cos();
+                    let (s, c) = (e[j * n + k], e[3 * n + j * n + k]);
                     acc += f * (c * g[j * n + k] - s * g[3 * n + j * n + k]);
                     f *= 2.0;
                 }
                 o[j] = acc;
             }
+        };
+        let zip = Zip::from(features.rows()).and(feature_grad.rows()).and(out.rows_mut());
+        if features.nrows() >= PARALLEL_ROWS {
+            zip.par_for_each(row);
+        } else {
+            zip.for_each(row);
         }
         out
     }
 
     /// The feature cotangent that a point cotangent `c` (`N x 3`) becomes: the Jacobian applied to it.
     pub fn pushforward(&self, points: ArrayView2<'_, f32>, c: ArrayView2<'_, f32>) -> Array2<f32> {
+        self.pushforward_encoded(self.encode(points).view(), c)
+    }
+
+    /// [`Harmonic::pushforward`] at points already encoded (`features`, `N x width`).
+    pub fn pushforward_encoded(&self, features: ArrayView2<'_, f32>, c: ArrayView2<'_, f32>) -> Array2<f32> {
         let n = self.freqs;
-        let mut out = Array2::zeros((points.nrows(), self.width()));
-        for ((p, c), mut o) in points.outer_iter().zip(c.outer_iter()).zip(out.outer_iter_mut()) {
+        assert_eq!(c.dim(), (features.nrows(), 3), "one 3-vector cotangent per point");
+        let mut out = Array2::zeros(features.dim());
+        let row = |e: ArrayView1<'_, f32>, c: ArrayView1<'_, f32>, mut o: ArrayViewMut1<'_, f32>| {
             for j in 0..3 {
                 let mut f = 1.0f32;
                 for k in 0..n {
-                    let (s, cs) = (f * p[j]).sin_cos();
+                    let (s, cs) = (e[j * n + k], e[3 * n + j * n + k]);
                     o[j * n + k] = f * cs * c[j];
                     o[3 * n + j * n + k] = -f * s * c[j];
                     f *= 2.0;
                 }
                 o[6 * n + j] = c[j];
             }
+        };
+        let zip = Zip::from(features.rows()).and(c.rows()).and(out.rows_mut());
+        if features.nrows() >= PARALLEL_ROWS {
+            zip.par_for_each(row);
+        } else {
+            zip.for_each(row);
         }
         out
     }
@@ -157,5 +191,23 @@ mod tests {
         let lhs: f32 = (&pushed * &g).sum();
         let rhs: f32 = (&c * &pulled).sum();
         assert!((lhs - rhs).abs() <= 1e-5 * lhs.abs().max(1.0), "{lhs} vs {rhs}");
+    }
+
+    #[test]
+    fn many_rows_split_over_the_cores_give_the_same_bits() {
+        let h = Harmonic { freqs: 4 };
+        let n = PARALLEL_ROWS + 37;
+        let x = Array2::from_shape_fn((n, 3), |(i, j)| ((i * 13 + j * 7) % 101) as f32 * 0.07 - 3.5);
+        let g = Array2::from_shape_fn((n, h.width()), |(i, j)| ((i * 7 + j * 3) % 5) as f32 * 0.25 - 0.5);
+        let c = Array2::from_shape_fn((n, 3), |(i, j)| ((i + 2 * j) % 9) as f32 * 0.5 - 2.0);
+        let (e, pulled, pushed) =
+            (h.encode(x.view()), h.pullback(x.view(), g.view()), h.pushforward(x.view(), c.view()));
+        // The same rows in calls too small to split.
+        for r0 in (0..n).step_by(PARALLEL_ROWS / 2) {
+            let rows = nsr_autodiff::ndarray::s![r0..(r0 + PARALLEL_ROWS / 2).min(n), ..];
+            assert_eq!(h.encode(x.slice(rows)), e.slice(rows));
+            assert_eq!(h.pullback(x.slice(rows), g.slice(rows)), pulled.slice(rows));
+            assert_eq!(h.pushforward(x.slice(rows), c.slice(rows)), pushed.slice(rows));
+        }
     }
 }

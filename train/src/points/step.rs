@@ -76,7 +76,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
     {
         let mlp = relu_mlp(net);
         let fwd = step_forward(&mlp, e_plain.view(), e_grad.view());
-        let g = enc.pullback(with_grad.view(), fwd.grad_eikonal.view());
+        let g = enc.pullback_encoded(e_grad.view(), fwd.grad_eikonal.view());
         let offset = if use_normals { n_s } else { 0 };
 
         // Surface term: d/dd mean |d| = sign(d) / N.
@@ -124,7 +124,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
             + weights.inter * terms.inter
             + weights.eikonal * terms.eikonal
             + weights.normal * terms.normal;
-        let cot_e = enc.pushforward(with_grad.view(), cot_g.view());
+        let cot_e = enc.pushforward_encoded(e_grad.view(), cot_g.view());
         let cot_plain = if use_normals { Vec::new() } else { cot_surface };
         step_backward(&mlp, &fwd, &cot_plain, &cot_d, cot_e.view(), &mut grads);
     }
