@@ -27,8 +27,9 @@ training:
   num_epochs: 5000
   batch_size: 4096
   lr: 0.0001
+  # The course's train_points builds an lr scheduler (x0.8 per 50 epochs) but never steps it: a constant rate.
   lr_scheduler_step_size: 50
-  lr_scheduler_gamma: 0.8
+  lr_scheduler_gamma: 1.0
   pretrain_iters: 0
   init:
     type: geometric

@@ -84,11 +84,13 @@ pub struct TrainingConfig {
     pub batch_size: usize,
     /// Adam's learning rate.
     pub lr: f32,
-    /// The learning rate is multiplied by `lr_scheduler_gamma` every `lr_scheduler_step_size` epochs.
+    /// The learning rate at epoch e is `lr * lr_scheduler_gamma^(e / lr_scheduler_step_size)` (the course's
+    /// `LambdaLR`, a smooth decay by gamma every step_size epochs). The course's `train_points` never steps its
+    /// scheduler, so `points` reproduces it with gamma 1 (a constant rate).
     #[serde(default = "fifty")]
     pub lr_scheduler_step_size: u64,
-    /// See `lr_scheduler_step_size`.
-    #[serde(default = "point_eight")]
+    /// See `lr_scheduler_step_size`; absent, 1 (constant).
+    #[serde(default = "one")]
     pub lr_scheduler_gamma: f32,
     /// Steps of sphere pretraining (fit `|p| - 1`) before the fit; 0 = none.
     pub pretrain_iters: u64,
@@ -169,8 +171,8 @@ fn two() -> usize {
 fn fifty() -> u64 {
     50
 }
-fn point_eight() -> f32 {
-    0.8
+fn one() -> f32 {
+    1.0
 }
 fn default_eps() -> f32 {
     1e-5

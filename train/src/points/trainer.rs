@@ -204,7 +204,7 @@ pub fn train_points(cfg: &PointsConfig, out: &Path) -> Result<Summary> {
     let mut losses: Option<Losses> = None;
     let mut stopped_by_time = false;
     while epoch < t.num_epochs {
-        adam.lr = t.lr * t.lr_scheduler_gamma.powi((epoch / t.lr_scheduler_step_size) as i32);
+        adam.lr = t.lr * t.lr_scheduler_gamma.powf(epoch as f32 / t.lr_scheduler_step_size as f32);
         for idx in epoch_batches(&mut rng, train_points.len(), t.batch_size) {
             let surface = gather(train_points, &idx);
             let nrm: Option<Array2<f32>> = normals.map(|n| gather(n, &idx));
