@@ -8,6 +8,7 @@
 //! the signs are the field's): hits are the field's zeros and the normals are the field's.
 
 use super::OccupancyGrid;
+use super::occupancy::Answer;
 use nsr_sdf::{Aabb, Points, Sdf, Vec3};
 use std::cell::RefCell;
 
@@ -57,7 +58,10 @@ impl<S: Sdf> SkippingSdf<S> {
 
 impl<S: Sdf> Sdf for SkippingSdf<S> {
     fn distance(&self, p: Vec3) -> f32 {
-        self.grid.bound(p).unwrap_or_else(|| self.field.distance(p) * self.grid.field_scale(p))
+        match self.grid.answer(p) {
+            Answer::Bound(b) => b,
+            Answer::Field { scale } => self.field.distance(p) * scale,
+        }
     }
 
     fn gradient(&self, p: Vec3) -> Vec3 {
@@ -91,11 +95,11 @@ impl<S: Sdf> Sdf for SkippingSdf<S> {
         g.index.clear();
         for (i, o) in out.iter_mut().enumerate() {
             let p = points.get(i);
-            match self.grid.bound(p) {
-                Some(b) => *o = b,
-                None => {
+            match self.grid.answer(p) {
+                Answer::Bound(b) => *o = b,
+                Answer::Field { scale } => {
                     g.index.push(i as u32);
-                    g.scale.push(self.grid.field_scale(p));
+                    g.scale.push(scale);
                     g.x.push(p.x);
                     g.y.push(p.y);
                     g.z.push(p.z);
@@ -140,10 +144,18 @@ mod tests {
         for cam in surround(3, 3.0, 2.0, UpAxis::Y, 48, 40).unwrap() {
             let (a, b) = (trace(&s, &cam, &settings), trace(&fast, &cam, &settings));
             assert_eq!(a.mask(), b.mask());
-            for (ta, tb) in a.t.iter().zip(&b.t).filter(|(t, _)| t.is_finite()) {
-                // Both stop within eps (1e-5) outside the sphere and take the same Newton step from there, which
-                // for a sphere leaves an error second order in eps: 1e-5 covers both ends.
-                assert!((ta - tb).abs() <= 1e-5, "{ta} vs {tb}");
+            for (px, (&ta, &tb)) in a.t.iter().zip(&b.t).enumerate().filter(|(_, (t, _))| t.is_finite()) {
+                let ray = cam.ray(px % cam.width, px / cam.width);
+                // The exact first intersection of the ray with the sphere, and the cosine of its incidence.
+                let oc = ray.origin - s.center;
+                let half_b = oc.dot(&ray.dir);
+                let exact = -half_b - (half_b * half_b - oc.norm_squared() + s.radius * s.radius).sqrt();
+                let cos = -((ray.at(exact) - s.center) / s.radius).dot(&ray.dir);
+                // A hit stops where the returned value is below eps (1e-5; the grid's scale >= 1 only makes the
+                // distance smaller there) and never crosses the surface, so it lies within eps / cos of the
+                // intersection along the ray; 1e-6 is f32 rounding of t ~ 3.
+                let tol = settings.eps / cos + 1e-6;
+                assert!((ta - exact).abs() <= tol && (tb - exact).abs() <= tol, "{ta} and {tb} vs {exact}");
             }
             // The grid answers most of the march.
             let total: u32 = a.iterations.iter().map(|&i| i as u32).sum();
