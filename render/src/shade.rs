@@ -4,7 +4,7 @@
 //! under a directional light of irradiance pi gives in a physically based renderer (`albedo / pi * E * cos`),
 //! which is how the verification suite reproduces it in Mitsuba.
 
-use crate::TraceImage;
+use crate::{Camera, TraceImage};
 use nsr_sdf::Vec3;
 use rayon::prelude::*;
 
@@ -77,6 +77,10 @@ pub fn shade(
 }
 
 /// [`shade`] into a reused buffer of `width * height` colours.
+///
+/// A pixel is shaded where its `t` is finite (exactly the traced hits) and gets `background` elsewhere; every
+/// colour is written once, row by row, so rows and 16-pixel spans without a hit are plain fills. Ray directions
+/// are those of [`Camera::ray`](crate::Camera::ray), computed for a span at a time.
 pub fn shade_into(
     frame: &TraceImage,
     shading: &Shading,
@@ -87,20 +91,74 @@ pub fn shade_into(
     let cam = &frame.camera;
     let w = cam.width;
     assert_eq!(out.len(), frame.t.len(), "shade_into: output size differs from the frame");
-    // Band by band as traced: background everywhere first (a memset when black), then only the hit pixels.
-    let (rows, hits) = frame.hit_bands();
-    out.par_chunks_mut(rows * w).zip(hits).enumerate().for_each(|(band, (colors, hits))| {
+    assert_eq!(frame.normal.len(), frame.t.len(), "shade_into: normals and distances differ in size");
+    // The traced bands, which the tracer sized to balance threads over the rows that can hold hits.
+    let (rows, _) = frame.hit_bands();
+    let band = rows.max(1) * w;
+    out.par_chunks_mut(band).zip(frame.t.par_chunks(band)).zip(frame.normal.par_chunks(band)).enumerate().for_each(
+        |(b, ((colors, t), normal))| {
+            let rows = t.chunks(w).zip(normal.chunks(w)).zip(colors.chunks_mut(w));
+            for (r, ((t, normal), colors)) in rows.enumerate() {
+                shade_row(cam, b * band / w + r, Row { t, normal, colors }, shading, albedo, background);
+            }
+        },
+    );
+}
+
+/// One image row of a frame and its colours.
+struct Row<'a> {
+    t: &'a [f32],
+    normal: &'a [Vec3],
+    colors: &'a mut [Vec3],
+}
+
+/// Pixels per span of a row: one 512-bit register of f32.
+const SPAN: usize = 16;
+
+/// Shades row `j`: a row without a hit is one fill; otherwise spans of [`SPAN`] pixels, each a fill unless it
+/// holds a hit, whose colour is `shading` of `albedo` at the hit point, or `background` if that is not finite.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
+fn shade_row<'a>(
+    cam: &Camera,
+    j: usize,
+    row: Row<'a>,
+    shading: &Shading,
+    albedo: &(dyn Fn(Vec3) -> Vec3 + Sync),
+    background: Vec3,
+) {
+    let Row { t, normal, colors } = row;
+    if !t.iter().fold(false, |any, t| any | t.is_finite()) {
         fill(colors, background);
-        let first = band * rows * w;
-        for &px in hits {
-            let px = px as usize;
-            let ray = cam.ray(px % w, px / w);
-            let color = shading.color(albedo(ray.at(frame.t[px])), frame.normal[px], -ray.dir);
-            if color.iter().all(|v| v.is_finite()) {
-                colors[px - first] = color;
+        return;
+    }
+    let v = j as f32 + 0.5;
+    for ((i0, t), (normal, colors)) in t.chunks(SPAN).enumerate().zip(normal.chunks(SPAN).zip(colors.chunks_mut(SPAN)))
+    {
+        if !t.iter().fold(false, |any, t| any | t.is_finite()) {
+            fill(colors, background);
+            continue;
+        }
+        // `Camera::ray`: `(corner + du u) + dv v`, divided by its norm `sqrt((x x + y y) + z z)`.
+        let (mut dx, mut dy, mut dz) = ([0.0f32; SPAN], [0.0f32; SPAN], [0.0f32; SPAN]);
+        for l in 0..SPAN {
+            let u = (i0 * SPAN + l) as f32 + 0.5;
+            let x = cam.corner.x + cam.du.x * u + cam.dv.x * v;
+            let y = cam.corner.y + cam.du.y * u + cam.dv.y * v;
+            let z = cam.corner.z + cam.du.z * u + cam.dv.z * v;
+            let norm = (x * x + y * y + z * z).sqrt();
+            (dx[l], dy[l], dz[l]) = (x / norm, y / norm, z / norm);
+        }
+        for (l, (t, (n, c))) in t.iter().zip(normal.iter().zip(colors.iter_mut())).enumerate() {
+            *c = background;
+            if t.is_finite() {
+                let dir = Vec3::new(dx[l], dy[l], dz[l]);
+                let color = shading.color(albedo(cam.eye + dir * *t), *n, -dir);
+                if color.iter().all(|v| v.is_finite()) {
+                    *c = color;
+                }
             }
         }
-    });
+    }
 }
 
 /// Fills with one colour; black as a memset.
@@ -134,6 +192,39 @@ mod tests {
         // A disc of radius tan(asin(1/3)) * 15 = 5.3 px: about 88 pixels.
         assert!(lit > 60 && lit == frame.hit_count() && lit == frame.mask().iter().filter(|m| **m).count());
         assert_eq!(colors.iter().filter(|c| **c == bg).count(), colors.len() - lit);
+    }
+
+    /// Every colour equals the per-pixel definition (`Camera::ray`, its point at `t`, `Shading::color`) bit for bit,
+    /// for each light, a width that is not a multiple of the span, a non-black background and an albedo that is NaN
+    /// on part of the surface; and a reused buffer keeps nothing of its old contents.
+    #[test]
+    fn shade_into_equals_the_per_pixel_definition() {
+        use crate::{Camera, TraceSettings, trace};
+        use nsr_sdf::primitives::Torus;
+        let cam = Camera::look_at(Vec3::new(0.3, -2.5, 1.2), Vec3::zeros(), Vec3::z(), 2.0, 37, 29).unwrap();
+        let frame = trace(&Torus::new(Vec3::zeros(), 1.0, 0.3), &cam, &TraceSettings::default());
+        assert!(frame.hit_count() > 200, "{}", frame.hit_count());
+        let albedo = |p: Vec3| if p.x > 0.5 { Vec3::repeat(f32::NAN) } else { p.abs() };
+        let phong = Shading::Phong { to_light: Vec3::new(0.0, 0.6, 0.8), ambient: 0.1, specular: 0.5, shininess: 8.0 };
+        let bg = Vec3::new(0.1, 0.2, 0.3);
+        let mut out = vec![Vec3::repeat(f32::NAN); cam.pixels()];
+        for light in [Shading::Unlit, Shading::Normals, Shading::default_lambert(), phong] {
+            shade_into(&frame, &light, &albedo, bg, &mut out);
+            for j in 0..cam.height {
+                for i in 0..cam.width {
+                    let px = j * cam.width + i;
+                    let ray = cam.ray(i, j);
+                    let lit = frame
+                        .is_hit(i, j)
+                        .then(|| light.color(albedo(ray.at(frame.t[px])), frame.normal[px], -ray.dir));
+                    let want = lit.filter(|c| c.iter().all(|v| v.is_finite())).unwrap_or(bg);
+                    assert!(
+                        out[px].iter().zip(want.iter()).all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "{light:?} at {i}, {j}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -21,7 +21,7 @@ use std::cell::RefCell;
 
 mod rays;
 
-use rays::{Hits, Rays};
+use rays::{Done, Hits, Rays};
 
 /// How far and how finely rays are traced. The defaults are the SPEC W1 values.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -230,6 +230,8 @@ fn screen_rect(cam: &Camera, bounds: &Aabb) -> (usize, usize, usize, usize) {
 struct Scratch {
     rays: Rays,
     hits: Hits,
+    done: Done,
+    /// Field values at the stream's points; then, with `x, y, z`, the hits' points and values.
     x: Vec<f32>,
     y: Vec<f32>,
     z: Vec<f32>,
@@ -262,7 +264,7 @@ impl Job {
             let rows = strip..(strip + rays::BLOCK).min(r1);
             rays::init_strip(&mut s.rays, &self.camera, &self.bounds, (set.near, set.far), (rows, c0..c1), (w, row0));
         }
-        s.hits.len = 0;
+        (s.hits.len, s.done.len) = (0, 0);
         let eye = self.camera.eye;
         let mut live = s.rays.len;
         for _ in 0..set.max_iters {
@@ -273,15 +275,21 @@ impl Job {
             // compacting at an eighth ran 15% slower and at a half no faster; for costlier fields it bounds the
             // evaluations spent on finished rays to a quarter.
             if 4 * live <= 3 * s.rays.len {
-                s.rays.compact(false, &mut s.hits, out.t, out.iterations);
+                s.rays.compact(false, &mut s.hits, &mut s.done);
             }
             let n = s.rays.len;
-            grow(&mut [&mut s.x, &mut s.y, &mut s.z, &mut s.dist], n);
-            rays::positions(&s.rays, eye.into(), &mut s.x, &mut s.y, &mut s.z);
-            sdf.distance_batch(Points::new(&s.x[..n], &s.y[..n], &s.z[..n]), &mut s.dist[..n]);
-            live = rays::advance(&mut s.rays, &s.dist, set.eps, self.inv_lipschitz);
+            grow(&mut [&mut s.dist], n.next_multiple_of(rays::LANES));
+            let r = &s.rays;
+            sdf.distance_batch(Points::new(&r.x[..n], &r.y[..n], &r.z[..n]), &mut s.dist[..n]);
+            live = rays::advance(&mut s.rays, &s.dist, set.eps, self.inv_lipschitz, eye.into());
         }
-        s.rays.compact(true, &mut s.hits, out.t, out.iterations);
+        s.rays.compact(true, &mut s.hits, &mut s.done);
+        // Every ray that entered the stream has finished: its iterations go out here, and a hit's t and normal
+        // below (the others keep the cleared t = infinity and zero normal).
+        let d = &s.done;
+        for (&px, &n) in d.px[..d.len].iter().zip(&d.iters[..d.len]) {
+            out.iterations[px as usize] = n as u16;
+        }
 
         let hits = s.hits.len;
         if hits == 0 {
