@@ -12,10 +12,13 @@ use super::{Bvh, Shape};
 use crate::kernel::Kernel;
 use crate::{Aabb, Vec3};
 
-/// Cells per bounded shape: enough that a cell is about a shape's size, where lists are short.
-const CELLS_PER_SHAPE: usize = 24;
-/// Most cells in a grid (64^3): caps memory and build time for very large scenes.
-const MAX_CELLS: usize = 1 << 17;
+/// Cells per bounded shape: cells well below a shape's size, so a cell's list holds little more than the shapes
+/// that are really nearest in it. On the 1000-shape mixed scene (W1 camera, one thread) a frame took 54 ms at 24
+/// cells per shape, 45 at 64, 39 at 128, 36 at 256 and no less at 384 or 512, while the build grew from 0.06 s
+/// to 0.3-0.4 s (release).
+const CELLS_PER_SHAPE: usize = 256;
+/// Most cells in a grid (64^3, the per-axis limit cubed): caps memory and build time for very large scenes.
+const MAX_CELLS: usize = 1 << 18;
 /// Longest list a cell keeps; a cell that needs more sends its queries to the BVH.
 pub(crate) const MAX_LIST: usize = 32;
 /// `len` of a cell whose queries go to the BVH.
