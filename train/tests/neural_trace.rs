@@ -197,29 +197,34 @@ fn hit_mask_matches_the_mesh_silhouette() {
     // half a pixel of the network's, and only pixels next to the silhouette's edge may differ.
     let mesh = extract_mesh(&field, 96).unwrap();
     let settings = TraceSettings::default();
-    for cam in [cameras(64, 64).unwrap()[0], cameras(64, 64).unwrap()[7]] {
+    // All 20 turntable views: the rays that used to leave holes (grazing the surface where the network is flat
+    // along them) are a handful per view, in different views.
+    for (view, cam) in cameras(64, 64).unwrap().into_iter().enumerate() {
         let mesh_mask = silhouette(&cam, &mesh);
         let frac = |m: &[bool]| m.iter().filter(|&&b| b).count() as f64 / m.len() as f64;
         assert!(frac(&mesh_mask) > 0.02, "the view shows the bunny");
-        let plain = trace(&field, &cam, &settings).mask();
         let img = trace(&fast, &cam, &settings);
         let ran_out = img.iterations.iter().zip(&img.t).filter(|(i, t)| **i >= 64 && !t.is_finite()).count();
-        let (bad_plain, bad) =
-            (off_edge_mismatches(&cam, &plain, &mesh_mask), off_edge_mismatches(&cam, &img.mask(), &mesh_mask));
+        let bad = off_edge_mismatches(&cam, &img.mask(), &mesh_mask);
+        let plain = if view % 7 == 0 {
+            // The network alone, for comparison (reported, not checked): it leaves dozens of holes per view.
+            let plain = trace(&field, &cam, &settings).mask();
+            format!(
+                "plain trace {:.2}% with {} off-edge mismatches; ",
+                100.0 * frac(&plain),
+                off_edge_mismatches(&cam, &plain, &mesh_mask).len()
+            )
+        } else {
+            String::new()
+        };
         eprintln!(
-            "mesh silhouette {:.2}% of pixels; plain trace {:.2}% with {} off-edge mismatches; skipping {:.2}% with \
-             {} ({ran_out} rays ran out of iterations): {bad:?}",
+            "view {view}: mesh silhouette {:.2}% of pixels; {plain}skipping {:.2}% with {} ({ran_out} rays ran out of \
+             iterations): {bad:?}",
             100.0 * frac(&mesh_mask),
-            100.0 * frac(&plain),
-            bad_plain.len(),
             100.0 * frac(&img.mask()),
             bad.len()
         );
-        // KNOWN GAP: the W6 goal is no off-edge mismatch at all. Rays grazing the network's flat regions still run
-        // out of the 64 iterations on a handful of pixels (3-4 of ~520 silhouette pixels per view on the 90 s
-        // bunny), so for now this checks that skipping removes most of the plain tracer's holes and leaves at most
-        // 1% of the silhouette's pixels.
-        assert!(bad.len() < bad_plain.len().max(1), "skipping: {} holes, plain {}", bad.len(), bad_plain.len());
-        assert!(bad.len() as f64 <= 0.01 * frac(&mesh_mask) * mesh_mask.len() as f64, "speckle: {bad:?}");
+        // No speckle: away from the silhouette's edge, every pixel agrees with the mesh.
+        assert!(bad.is_empty(), "view {view}: off-edge mismatches (holes or specks) at {bad:?}");
     }
 }

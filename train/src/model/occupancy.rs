@@ -37,6 +37,17 @@ use nsr_sdf::{Aabb, Points, Sdf, Vec3};
 /// has one, 8 left 4 and 16 left 3 (the reference test's hit points agree to 1e-5 at all three).
 pub const MAX_SCALE: f32 = 8.0;
 
+/// The default [`GridSettings::overstep`]: the reference trace's sampling step (`tests/neural_trace.rs`), so the
+/// surface the grid's answers may step over (thinner than this along a ray) is surface the reference cannot see
+/// either. Measured on the 90 s bunny over the 20 turntable views at 64 x 64: without it 27 rays ran out of the 64
+/// iterations where the network has a crossing (holes, off the silhouette's edge in several views); they graze the
+/// surface for long stretches where the network is flat along the ray at 1e-4 - 2e-3, or skim the band of cells
+/// left to the field at ~0.01. Raising only the field's answers to at least 1e-3 / 2e-3 / 4e-3 left 27 / 18 / 6
+/// such holes, adding 4e-3 to every answer left none (4 rays still run out, all true misses) and needs the fewest
+/// network evaluations (172k per 256 x 256 frame, against 180k for the 1e-3 floor and 148k with no overstep, which
+/// finds fewer hits).
+pub const OVERSTEP: f32 = 4e-3;
+
 /// Fine-level points per field call while building (bounds the field's scratch memory, ~7 MiB for a 27-wide
 /// encoding).
 const BUILD_CHUNK: usize = 1 << 16;
@@ -53,6 +64,10 @@ pub struct GridSettings {
     /// The least distance bound (> 0) in an empty cell, in half diagonals: how thick the band of cells left to the
     /// field is beyond the cells the surface passes through.
     pub margin: f32,
+    /// How much longer than its estimate every answer of a [`SkippingSdf`](super::SkippingSdf) is, in distance
+    /// units ([`OccupancyGrid::lengthen`]): a step may pass the surface by this much, which the tracer's sign test
+    /// catches and bisects, so rays that graze the surface cross it or pass it instead of crawling along it.
+    pub overstep: f32,
 }
 
 impl Default for GridSettings {
@@ -61,7 +76,7 @@ impl Default for GridSettings {
     /// network. Safety 1.25: a zero can hide in an empty cell only where the slope is a quarter steeper than any
     /// measured. Margin 0.5: a ray steps at least a quarter of a cell at a time through empty cells.
     fn default() -> Self {
-        Self { resolution: 48, subdivision: 3, safety: 1.25, margin: 0.5 }
+        Self { resolution: 48, subdivision: 3, safety: 1.25, margin: 0.5, overstep: OVERSTEP }
     }
 }
 
@@ -99,6 +114,7 @@ pub struct OccupancyGrid {
     /// Per fine cell, the factor on the field's value that makes it a distance estimate by the cell's local slope.
     fine_scale: Vec<f32>,
     lipschitz: f32,
+    overstep: f32,
 }
 
 /// Index of `(i, j, k)` in an x-fastest array of `dims`.
@@ -154,6 +170,7 @@ impl OccupancyGrid {
         assert!(settings.subdivision > 0, "occupancy grid: subdivision must be > 0");
         assert!(settings.safety >= 1.0, "occupancy grid: safety must be >= 1");
         assert!(settings.margin > 0.0, "occupancy grid: margin must be > 0");
+        assert!(settings.overstep >= 0.0, "occupancy grid: overstep must be >= 0");
         let extent = bounds.max - bounds.min;
         let cell = extent.max() / settings.resolution as f32;
         let dims = [0, 1, 2].map(|a| ((extent[a] / cell).ceil() as usize).max(1));
@@ -245,12 +262,19 @@ impl OccupancyGrid {
                 radius[c] = r.copysign(d[c]);
             }
         }
-        Self { origin, cell, dims, sub, radius, block, fine_radius, fine_scale, lipschitz }
+        Self { origin, cell, dims, sub, radius, block, fine_radius, fine_scale, lipschitz, overstep: settings.overstep }
     }
 
     /// The Lipschitz constant the bounds assume (the measured slope times the safety factor).
     pub fn lipschitz(&self) -> f32 {
         self.lipschitz
+    }
+
+    /// `v` (a bound, or the field's value times its scale) lengthened by [`GridSettings::overstep`], keeping its
+    /// sign; 0 and NaN stay as they are (a hit, a miss).
+    #[inline]
+    pub(crate) fn lengthen(&self, v: f32) -> f32 {
+        if v == 0.0 || v.is_nan() { v } else { v + self.overstep.copysign(v) }
     }
 
     /// Coarse cells per axis.

@@ -4,8 +4,10 @@
 //! The answers there are lower bounds on the distance, not the field's values, so this is a field for *tracing*
 //! (where a step no longer than the distance to the surface is all that matters) and not for marching cubes or
 //! anything else that interpolates values. Near the surface (every point where the grid gives no bound) the
-//! answers are the field's own values times the cell's [`OccupancyGrid::field_scale`] (>= 1, so the zero set and
-//! the signs are the field's): hits are the field's zeros and the normals are the field's.
+//! answers are the field's own values times the cell's [`OccupancyGrid::field_scale`] (>= 1). Every answer, bound
+//! or field value, is then lengthened by [`GridSettings::overstep`](super::GridSettings::overstep) with its sign
+//! kept, so the zero set and the signs are the field's: hits are the field's zeros (found by the tracer's sign test
+//! and bisection) and the normals are the field's.
 
 use super::OccupancyGrid;
 use super::occupancy::Answer;
@@ -58,10 +60,10 @@ impl<S: Sdf> SkippingSdf<S> {
 
 impl<S: Sdf> Sdf for SkippingSdf<S> {
     fn distance(&self, p: Vec3) -> f32 {
-        match self.grid.answer(p) {
+        self.grid.lengthen(match self.grid.answer(p) {
             Answer::Bound(b) => b,
             Answer::Field { scale } => self.field.distance(p) * scale,
-        }
+        })
     }
 
     fn gradient(&self, p: Vec3) -> Vec3 {
@@ -96,7 +98,7 @@ impl<S: Sdf> Sdf for SkippingSdf<S> {
         for (i, o) in out.iter_mut().enumerate() {
             let p = points.get(i);
             match self.grid.answer(p) {
-                Answer::Bound(b) => *o = b,
+                Answer::Bound(b) => *o = self.grid.lengthen(b),
                 Answer::Field { scale } => {
                     g.index.push(i as u32);
                     g.scale.push(scale);
@@ -111,7 +113,7 @@ impl<S: Sdf> Sdf for SkippingSdf<S> {
             let Gather { index, scale, x, y, z, d } = &mut g;
             self.field.distance_batch(Points::new(x, y, z), d);
             for ((&i, &v), &s) in index.iter().zip(d.iter()).zip(scale.iter()) {
-                out[i as usize] = v * s;
+                out[i as usize] = self.grid.lengthen(v * s);
             }
         }
         GATHER.with(|cell| cell.replace(g));
@@ -143,8 +145,22 @@ mod tests {
         let settings = TraceSettings::default();
         for cam in surround(3, 3.0, 2.0, UpAxis::Y, 48, 40).unwrap() {
             let (a, b) = (trace(&s, &cam, &settings), trace(&fast, &cam, &settings));
-            assert_eq!(a.mask(), b.mask());
-            for (px, (&ta, &tb)) in a.t.iter().zip(&b.t).enumerate().filter(|(_, (t, _))| t.is_finite()) {
+            for px in 0..cam.pixels() {
+                let ray = cam.ray(px % cam.width, px / cam.width);
+                // The distance from the centre to the ray's line decides hit or miss; rays within f32 rounding
+                // (1e-5 of t ~ 3) of tangent may go either way (so may those whose chord is shorter than the
+                // overstep, 4e-3, which a step can pass over: they are within 4e-3^2 / 8R = 3e-6 of tangent). The plain tracer may also miss rays that clip the
+                // sphere near its silhouette (it crawls there and runs out of iterations), so only the grid's
+                // trace is held to this.
+                let oc = ray.origin - s.center;
+                let miss_by = (oc - ray.dir * oc.dot(&ray.dir)).norm() - s.radius;
+                if miss_by.abs() > 1e-5 {
+                    assert_eq!(b.t[px].is_finite(), miss_by < 0.0, "pixel {px}, {miss_by} from tangent");
+                }
+            }
+            for (px, (&ta, &tb)) in
+                a.t.iter().zip(&b.t).enumerate().filter(|(_, (ta, tb))| ta.is_finite() && tb.is_finite())
+            {
                 let ray = cam.ray(px % cam.width, px / cam.width);
                 // The exact first intersection of the ray with the sphere, and the cosine of its incidence.
                 let oc = ray.origin - s.center;
@@ -184,12 +200,12 @@ mod tests {
         let exact = out
             .iter()
             .enumerate()
-            .filter(|&(i, &o)| o == s.distance(pts.get(i)) * fast.grid().field_scale(pts.get(i)))
+            .filter(|&(i, &o)| o == fast.grid().lengthen(s.distance(pts.get(i)) * fast.grid().field_scale(pts.get(i))))
             .count();
         let field = fast.field_points(pts);
         assert!(field > 0 && field < 200, "{field}");
-        // Every field answer is the sphere's own value times its cell's scale; grid answers may coincide with it
-        // only by chance.
+        // Every field answer is the sphere's own value times its cell's scale, lengthened; grid answers may
+        // coincide with it only by chance.
         assert!(exact >= field);
     }
 }
