@@ -149,9 +149,9 @@ mod tests {
                 let ray = cam.ray(px % cam.width, px / cam.width);
                 // The distance from the centre to the ray's line decides hit or miss; rays within f32 rounding
                 // (1e-5 of t ~ 3) of tangent may go either way (so may those whose chord is shorter than the
-                // overstep, 4e-3, which a step can pass over: they are within 4e-3^2 / 8R = 3e-6 of tangent). The plain tracer may also miss rays that clip the
-                // sphere near its silhouette (it crawls there and runs out of iterations), so only the grid's
-                // trace is held to this.
+                // overstep, 4e-3, which a step can pass over: they are within 4e-3^2 / 8R = 3e-6 of tangent).
+                // The plain tracer may also miss rays that clip the sphere near its silhouette (it crawls there
+                // and runs out of iterations), so only the grid's trace is held to this.
                 let oc = ray.origin - s.center;
                 let miss_by = (oc - ray.dir * oc.dot(&ray.dir)).norm() - s.radius;
                 if miss_by.abs() > 1e-5 {
