@@ -134,8 +134,12 @@ fn shade_row<'a>(
     let v = j as f32 + 0.5;
     for ((i0, t), (normal, colors)) in t.chunks(SPAN).enumerate().zip(normal.chunks(SPAN).zip(colors.chunks_mut(SPAN)))
     {
-        if !t.iter().fold(false, |any, t| any | t.is_finite()) {
-            fill(colors, background);
+        let hits = t.iter().enumerate().fold(0u32, |m, (l, t)| m | (t.is_finite() as u32) << l);
+        // A plain store loop: a span is too short for a call to `memset` to pay.
+        for c in colors.iter_mut() {
+            *c = background;
+        }
+        if hits == 0 {
             continue;
         }
         // `Camera::ray`: `(corner + du u) + dv v`, divided by its norm `sqrt((x x + y y) + z z)`.
@@ -148,14 +152,14 @@ fn shade_row<'a>(
             let norm = (x * x + y * y + z * z).sqrt();
             (dx[l], dy[l], dz[l]) = (x / norm, y / norm, z / norm);
         }
-        for (l, (t, (n, c))) in t.iter().zip(normal.iter().zip(colors.iter_mut())).enumerate() {
-            *c = background;
-            if t.is_finite() {
-                let dir = Vec3::new(dx[l], dy[l], dz[l]);
-                let color = shading.color(albedo(cam.eye + dir * *t), *n, -dir);
-                if color.iter().all(|v| v.is_finite()) {
-                    *c = color;
-                }
+        let mut bits = hits;
+        while bits != 0 {
+            let l = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let dir = Vec3::new(dx[l], dy[l], dz[l]);
+            let color = shading.color(albedo(cam.eye + dir * t[l]), normal[l], -dir);
+            if color.iter().all(|v| v.is_finite()) {
+                colors[l] = color;
             }
         }
     }
