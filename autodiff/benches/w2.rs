@@ -1,7 +1,7 @@
 //! The parts of SPEC W2 that live in this crate: one training step of the `points` config on the generic tape
 //! beside the hand-scheduled fused pass (group `fused`), and the MLP's no-grad forward over a 131072-point
-//! rendering chunk (group `mlp`). The trainer's full step, encoding included, is `w2/points_step` in
-//! `nsr-train`'s benches.
+//! rendering chunk, encoding precomputed (group `mlp`: 22.4 GFLOP per call). The trainer's full step, encoding
+//! included, is `w2/points_step` in `nsr-train`'s benches.
 //!
 //! Network (SPEC `points`): harmonic encoding with 4 frequencies (27 inputs), 6 hidden layers of
 //! 128 with ReLU, a linear output. Step: 4096 surface points (loss mean |d|) and 4096 random
@@ -157,18 +157,21 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     group.throughput(Throughput::Elements(n as u64));
     let mut out = Array2::<f32>::zeros((n, 1));
+    // The MLP alone (the encoding is computed once, outside the timed loop): 6 x 128 ReLU, 1 output.
+    let features = {
+        let tape = Tape::<f32>::new();
+        tape.no_grad(|| encode(&tape.constant(x.clone()))).value().to_owned()
+    };
+    let layers: Vec<Dense> = (0..=LAYERS)
+        .map(|l| Dense {
+            weight: ps.at(2 * l).value().view(),
+            bias: ps.at(2 * l + 1).value().as_slice().unwrap(),
+            relu: l < LAYERS,
+        })
+        .collect();
     group.bench_function("forward_131072", |b| {
         b.iter(|| {
-            let tape = Tape::<f32>::new();
-            let enc = tape.no_grad(|| encode(&tape.constant(x.clone())));
-            let layers: Vec<Dense> = (0..=LAYERS)
-                .map(|l| Dense {
-                    weight: ps.at(2 * l).value().view(),
-                    bias: ps.at(2 * l + 1).value().as_slice().unwrap(),
-                    relu: l < LAYERS,
-                })
-                .collect();
-            fused::forward(enc.value().view(), &layers, out.view_mut());
+            fused::forward(features.view(), &layers, out.view_mut());
             black_box(out[[0, 0]])
         })
     });
@@ -176,7 +179,13 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let tape = Tape::new();
             let w = ps.leaves(&tape);
-            tape.no_grad(|| black_box(mlp(&tape.constant(x.clone()), &w).value().sum()))
+            tape.no_grad(|| {
+                let mut h = tape.constant(features.clone());
+                for l in 0..=LAYERS {
+                    h = h.linear(&w[2 * l], &w[2 * l + 1], l < LAYERS);
+                }
+                black_box(h.value().sum())
+            })
         })
     });
     group.finish();
