@@ -1,10 +1,10 @@
 //! A trained distance network as an [`Sdf`], so the sphere tracer and marching cubes take it like any analytic
 //! field. Evaluation runs without a tape, in the batches the caller hands over: ReLU networks take the fused
-//! paths of [`nsr_autodiff::fused`] (distances by [`fused::forward`], gradients by [`fused::step_forward`] pulled
+//! paths of [`nsr_autodiff::fused`] (distances by a [`DenseStack`] packed once, gradients by [`fused::step_forward`] pulled
 //! back through the encoding), other activations the tape in bounded chunks.
 
 use super::{Activation, GridSettings, NetworkConfig, OccupancyGrid, SdfNetwork, SkippingSdf, forward_var};
-use nsr_autodiff::fused::{self, Dense, ReluMlp};
+use nsr_autodiff::fused::{self, Dense, DenseStack, ReluMlp};
 use nsr_autodiff::ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use nsr_autodiff::{Tape, grad};
 use nsr_sdf::{Aabb, Points, Sdf, Vec3};
@@ -33,13 +33,29 @@ pub struct NeuralSdf {
     config: NetworkConfig,
     weights: Vec<Array2<f32>>,
     bounds: Aabb,
+    /// The weights packed for the fused inference path (plain ReLU stacks only), so the tracer's many small
+    /// batches do not repack them.
+    stack: Option<DenseStack>,
 }
 
 impl NeuralSdf {
     /// Freezes `net`. `bounds` is where its surface of interest lies (the tracer and marching cubes look only
     /// there): a network is not an exact distance, and outside its training region its zero set means nothing.
     pub fn new(net: &SdfNetwork, bounds: Aabb) -> Self {
-        Self { config: net.config.clone(), weights: net.params.iter().map(|p| p.value().clone()).collect(), bounds }
+        let config = net.config.clone();
+        let weights: Vec<Array2<f32>> = net.params.iter().map(|p| p.value().clone()).collect();
+        let stack = (config.activation == Activation::Relu && config.skips.is_empty()).then(|| {
+            let last = config.hidden_layers;
+            let layers: Vec<Dense<'_>> = (0..=last)
+                .map(|l| Dense {
+                    weight: weights[2 * l].view(),
+                    bias: weights[2 * l + 1].as_slice().expect("biases are standard layout"),
+                    relu: l < last,
+                })
+                .collect();
+            DenseStack::new(&layers)
+        });
+        Self { config, weights, bounds, stack }
     }
 
     /// The network's shape.
@@ -69,18 +85,10 @@ impl NeuralSdf {
     }
 
     /// Distances of a plain ReLU stack through the fused inference path, inputs in this thread's buffers.
-    fn distances_fused(&self, points: Points<'_>, out: &mut [f32]) {
+    fn distances_fused(&self, stack: &DenseStack, points: Points<'_>, out: &mut [f32]) {
         let n = points.len();
         let h = self.config.encoding();
-        let last = self.config.hidden_layers;
-        let layers: Vec<Dense<'_>> = (0..=last)
-            .map(|l| Dense {
-                weight: self.weights[2 * l].view(),
-                bias: self.weights[2 * l + 1].as_slice().expect("biases are standard layout"),
-                relu: l < last,
-            })
-            .collect();
-        // Taken out of the thread-local for the call: `fused::forward` forks, and while it waits this thread may
+        // Taken out of the thread-local for the call: the forward pass forks, and while it waits this thread may
         // run another tracer band that lands here again (which then starts from fresh buffers).
         let (mut xyz, mut features) = INPUTS.with(|b| b.take());
         xyz.resize(3 * n, 0.0);
@@ -92,7 +100,7 @@ impl NeuralSdf {
         let mut e = ArrayViewMut2::from_shape((n, h.width()), &mut features[..n * h.width()]).expect("width");
         h.encode_into(x, e.view_mut());
         let out = ArrayViewMut2::from_shape((n, 1), out).expect("one distance per row");
-        fused::forward(e.view(), &layers, out);
+        stack.forward(e.view(), out);
         INPUTS.with(|b| b.replace((xyz, features)));
     }
 
@@ -179,8 +187,8 @@ impl Sdf for NeuralSdf {
 
     fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
         assert_eq!(points.len(), out.len(), "distance_batch: output length differs from the batch");
-        if self.is_relu() && self.config.skips.is_empty() {
-            self.distances_fused(points, out);
+        if let Some(stack) = &self.stack {
+            self.distances_fused(stack, points, out);
             return;
         }
         for start in (0..points.len()).step_by(TAPE_CHUNK) {
