@@ -51,7 +51,7 @@ impl TraceSettings {
         if !(self.near.is_finite() && self.near >= 0.0) {
             return bad("renderer.near", &format!("a finite number >= 0, got {}", self.near));
         }
-        if !(self.far > self.near) || self.far.is_nan() {
+        if self.far.is_nan() || self.far <= self.near {
             return bad("renderer.far", &format!("a number > renderer.near ({}), got {}", self.near, self.far));
         }
         if self.max_iters == 0 || self.max_iters > u16::MAX as u32 {
@@ -212,7 +212,7 @@ fn screen_rect(cam: &Camera, bounds: &Aabb) -> (usize, usize, usize, usize) {
         let pick = |axis: usize| if k >> axis & 1 == 0 { bounds.min[axis] } else { bounds.max[axis] };
         let q = Vec3::new(pick(0), pick(1), pick(2)) - cam.eye;
         let c = inv * q.cast::<f64>();
-        if !(c.z > 1e-9) {
+        if c.z.is_nan() || c.z <= 1e-9 {
             return whole;
         }
         let (u, v) = (c.x / c.z, c.y / c.z);
