@@ -265,7 +265,7 @@ impl PrimitiveConfig {
 /// scene of many shapes with a colour each.
 enum Model {
     Single { sdf: Box<dyn Sdf>, center: Vec3 },
-    Composed(Scene),
+    Composed(Box<Scene>),
 }
 
 fn finite_point(key: &str, v: [f32; 3]) -> Result<Vec3> {
@@ -299,11 +299,11 @@ fn build_model(cfg: &SdfConfig) -> Result<Model> {
             single(Box::new(Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5)), c)
         }
         SdfConfig::Pyramid { levels, radius } => {
-            Ok(Model::Composed(Scene::pyramid(*levels, *radius).with_context(|| format!("key `{K}`"))?))
+            Ok(Model::Composed(Box::new(Scene::pyramid(*levels, *radius).with_context(|| format!("key `{K}`"))?)))
         }
-        SdfConfig::RandomMixed { count, seed, extent } => {
-            Ok(Model::Composed(Scene::random_mixed(*count, *seed, *extent).with_context(|| format!("key `{K}`"))?))
-        }
+        SdfConfig::RandomMixed { count, seed, extent } => Ok(Model::Composed(Box::new(
+            Scene::random_mixed(*count, *seed, *extent).with_context(|| format!("key `{K}`"))?,
+        ))),
         SdfConfig::Scene { shapes } => {
             let mut items = Vec::with_capacity(shapes.len());
             for (i, s) in shapes.iter().enumerate() {
@@ -318,7 +318,7 @@ fn build_model(cfg: &SdfConfig) -> Result<Model> {
                     .translated(finite_point(&format!("{key}.translation"), s.translation)?);
                 items.push((shape, s.color));
             }
-            Ok(Model::Composed(Scene::new(items).with_context(|| format!("key `{K}.shapes`"))?))
+            Ok(Model::Composed(Box::new(Scene::new(items).with_context(|| format!("key `{K}.shapes`"))?)))
         }
     }
 }
