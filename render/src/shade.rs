@@ -79,8 +79,7 @@ pub fn shade(
 /// [`shade`] into a reused buffer of `width * height` colours.
 ///
 /// A pixel is shaded where its `t` is finite (exactly the traced hits) and gets `background` elsewhere; every
-/// colour is written once, row by row, so rows and 16-pixel spans without a hit are plain fills. Ray directions
-/// are those of [`Camera::ray`](crate::Camera::ray), computed for a span at a time.
+/// colour is written once, row by row, so rows without a hit are plain fills.
 pub fn shade_into(
     frame: &TraceImage,
     shading: &Shading,
@@ -112,16 +111,12 @@ struct Row<'a> {
     colors: &'a mut [Vec3],
 }
 
-/// Pixels per span of a row: one 512-bit register of f32.
-const SPAN: usize = 16;
-
-/// Shades row `j`: a row without a hit is one fill; otherwise spans of [`SPAN`] pixels, each a fill unless it
-/// holds a hit, whose colour is `shading` of `albedo` at the hit point, or `background` if that is not finite.
-#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
-fn shade_row<'a>(
+/// Shades row `j`: a row without a hit is one fill; otherwise each pixel gets `shading` of `albedo` at its hit
+/// point, or `background` where it has no hit or that colour is not finite.
+fn shade_row(
     cam: &Camera,
     j: usize,
-    row: Row<'a>,
+    row: Row<'_>,
     shading: &Shading,
     albedo: &(dyn Fn(Vec3) -> Vec3 + Sync),
     background: Vec3,
@@ -131,37 +126,12 @@ fn shade_row<'a>(
         fill(colors, background);
         return;
     }
-    let v = j as f32 + 0.5;
-    for ((i0, t), (normal, colors)) in t.chunks(SPAN).enumerate().zip(normal.chunks(SPAN).zip(colors.chunks_mut(SPAN)))
-    {
-        let hits = t.iter().enumerate().fold(0u32, |m, (l, t)| m | (t.is_finite() as u32) << l);
-        // A plain store loop: a span is too short for a call to `memset` to pay.
-        for c in colors.iter_mut() {
-            *c = background;
-        }
-        if hits == 0 {
-            continue;
-        }
-        // `Camera::ray`: `(corner + du u) + dv v`, divided by its norm `sqrt((x x + y y) + z z)`.
-        let (mut dx, mut dy, mut dz) = ([0.0f32; SPAN], [0.0f32; SPAN], [0.0f32; SPAN]);
-        for l in 0..SPAN {
-            let u = (i0 * SPAN + l) as f32 + 0.5;
-            let x = cam.corner.x + cam.du.x * u + cam.dv.x * v;
-            let y = cam.corner.y + cam.du.y * u + cam.dv.y * v;
-            let z = cam.corner.z + cam.du.z * u + cam.dv.z * v;
-            let norm = (x * x + y * y + z * z).sqrt();
-            (dx[l], dy[l], dz[l]) = (x / norm, y / norm, z / norm);
-        }
-        let mut bits = hits;
-        while bits != 0 {
-            let l = bits.trailing_zeros() as usize;
-            bits &= bits - 1;
-            let dir = Vec3::new(dx[l], dy[l], dz[l]);
-            let color = shading.color(albedo(cam.eye + dir * t[l]), normal[l], -dir);
-            if color.iter().all(|v| v.is_finite()) {
-                colors[l] = color;
-            }
-        }
+    for (i, ((c, &t), &n)) in colors.iter_mut().zip(t).zip(normal).enumerate() {
+        let lit = t.is_finite().then(|| {
+            let ray = cam.ray(i, j);
+            shading.color(albedo(ray.at(t)), n, -ray.dir)
+        });
+        *c = lit.filter(|color| color.iter().all(|v| v.is_finite())).unwrap_or(background);
     }
 }
 

@@ -30,12 +30,17 @@ pub struct Dense<'a> {
     pub relu: bool,
 }
 
+/// A layer's weight as [`DenseStack`] holds it.
+enum Weight {
+    /// Packed for the row kernel.
+    Packed(Operand),
+    /// The column of a 1-wide layer (a dot product per row).
+    Column(Vec<f32>),
+}
+
 /// A layer as [`DenseStack`] holds it.
 struct Layer {
-    /// Packed weight (for every layer but a 1-wide one).
-    weight: Option<Operand>,
-    /// The weight column of a 1-wide layer.
-    column: Vec<f32>,
+    weight: Weight,
     bias: Vec<f32>,
     relu: bool,
     ins: usize,
@@ -70,15 +75,12 @@ impl DenseStack {
                 assert_eq!(l.bias.len(), l.weight.ncols(), "bias length");
                 let (ins, outs) = l.weight.dim();
                 width = outs;
-                let column = if outs == 1 { l.weight.column(0).to_vec() } else { Vec::new() };
-                Layer {
-                    weight: (outs > 1).then(|| Operand::new(kernel, l.weight)),
-                    column,
-                    bias: l.bias.to_vec(),
-                    relu: l.relu,
-                    ins,
-                    outs,
-                }
+                let weight = if outs == 1 {
+                    Weight::Column(l.weight.column(0).to_vec())
+                } else {
+                    Weight::Packed(Operand::new(kernel, l.weight))
+                };
+                Layer { weight, bias: l.bias.to_vec(), relu: l.relu, ins, outs }
             })
             .collect();
         DenseStack { kernel, layers }
@@ -140,12 +142,12 @@ impl DenseStack {
 
     fn layer(&self, x: ArrayView2<'_, f32>, l: &Layer, mut out: ArrayViewMut2<'_, f32>) {
         match &l.weight {
-            Some(w) => {
+            Weight::Packed(w) => {
                 times(self.kernel, x, w, out, Epilogue { bias: Some(&l.bias), relu: l.relu, ..Epilogue::default() })
             }
-            None => {
+            Weight::Column(column) => {
                 let d = out.as_slice_mut().expect("one contiguous column");
-                matvec(d, x, &l.column, l.bias[0]);
+                matvec(d, x, column, l.bias[0]);
                 if l.relu {
                     d.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
                 }

@@ -391,7 +391,7 @@ pub(super) const BLOCK: usize = 4;
 /// point. They go in blocks of `BLOCK x BLOCK` pixels, each row-major, so neighbours in the stream are neighbours
 /// on screen (compact groups of sample points, which fields with packet paths, like a BVH scene, evaluate
 /// faster). `width` is the image width and `row0` the band's first row, for the band-local pixel index. Each
-/// block is one pass of straight-line lane loops, which compile to one vector per quantity.
+/// pass sets up [`GROUP`] blocks in straight-line lane loops, which compile to vectors.
 #[multiversion::multiversion(targets("x86_64+avx512f+avx512vl", "x86_64+avx2+fma"))]
 pub(super) fn init_strip(
     rays: &mut Rays,
@@ -406,8 +406,6 @@ pub(super) fn init_strip(
     // Slab offsets `bound - eye` per axis (the same f32 values for every ray).
     let lo = [bounds.min.x - o.x, bounds.min.y - o.y, bounds.min.z - o.z];
     let hi = [bounds.max.x - o.x, bounds.max.y - o.y, bounds.max.z - o.z];
-    // Lane `l` is pixel `(col0 + l % BLOCK, rows.start + l / BLOCK)`; pixel indices and coordinates are exact
-    // small integers in f32, so `col0 + l % BLOCK` may be summed in either type.
     const N: usize = GROUP * LANES;
     // Lane `l` is pixel `(col0 + BLOCK g + k % BLOCK, rows.start + k / BLOCK)` for block `g = l / LANES` and
     // `k = l % LANES`. Pixel indices and coordinates are exact small integers in f32, so the column may be summed

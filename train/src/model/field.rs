@@ -1,7 +1,7 @@
 //! A trained distance network as an [`Sdf`], so the sphere tracer and marching cubes take it like any analytic
 //! field. Evaluation runs without a tape, in the batches the caller hands over: ReLU networks take the fused
-//! paths of [`nsr_autodiff::fused`] (distances by a [`DenseStack`] packed once, gradients by [`fused::step_forward`] pulled
-//! back through the encoding), other activations the tape in bounded chunks.
+//! paths of [`nsr_autodiff::fused`] (distances by a [`DenseStack`] packed once, gradients by
+//! [`fused::step_forward`] pulled back through the encoding), other activations the tape in bounded chunks.
 
 use super::{Activation, GridSettings, NetworkConfig, OccupancyGrid, SdfNetwork, SkippingSdf, forward_var};
 use nsr_autodiff::fused::{self, Dense, DenseStack, ReluMlp};
@@ -45,13 +45,13 @@ impl NeuralSdf {
         let config = net.config.clone();
         let weights: Vec<Array2<f32>> = net.params.iter().map(|p| p.value().clone()).collect();
         let stack = (config.activation == Activation::Relu && config.skips.is_empty()).then(|| {
-            let last = config.hidden_layers;
-            let layers: Vec<Dense<'_>> = (0..=last)
-                .map(|l| Dense {
-                    weight: weights[2 * l].view(),
-                    bias: weights[2 * l + 1].as_slice().expect("biases are standard layout"),
-                    relu: l < last,
-                })
+            let mlp = super::relu_mlp(&weights, &config.skips);
+            let last = mlp.layers.len() - 1;
+            let layers: Vec<Dense<'_>> = mlp
+                .layers
+                .iter()
+                .enumerate()
+                .map(|(l, &(weight, bias))| Dense { weight, bias, relu: l < last })
                 .collect();
             DenseStack::new(&layers)
         });
@@ -125,8 +125,9 @@ impl NeuralSdf {
         for start in (0..x.nrows()).step_by(GRADIENT_CHUNK) {
             let end = (start + GRADIENT_CHUNK).min(x.nrows());
             let xs = x.slice(nsr_autodiff::ndarray::s![start..end, ..]);
-            let fwd = fused::step_forward(&mlp, none.view(), h.encode(xs).view());
-            let g = h.pullback(xs, fwd.grad_eikonal.view());
+            let e = h.encode(xs);
+            let fwd = fused::step_forward(&mlp, none.view(), e.view());
+            let g = h.pullback_encoded(e.view(), fwd.grad_eikonal.view());
             out.slice_mut(nsr_autodiff::ndarray::s![start..end, ..]).assign(&g);
         }
         out

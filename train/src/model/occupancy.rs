@@ -195,10 +195,14 @@ impl OccupancyGrid {
         for (b, &[i, j, k]) in split.iter().enumerate() {
             block[flat(dims, i, j, k)] = b as u32;
         }
-        let fine_cells = split
-            .iter()
-            .flat_map(|&[i, j, k]| all([sub; 3]).map(move |[a, b, c]| [i * sub + a, j * sub + b, k * sub + c]));
-        let fd = sample(field, &centres(origin, fine, fine_cells));
+        // Fine lattice indices of the split cells' fine cells, block by block, x fastest within a block: the order
+        // of `fd`, `fine_local`, `fine_radius` and `fine_scale`.
+        let fine_cells = || {
+            split
+                .iter()
+                .flat_map(move |&[i, j, k]| all([sub; 3]).map(move |[a, b, c]| [i * sub + a, j * sub + b, k * sub + c]))
+        };
+        let fd = sample(field, &centres(origin, fine, fine_cells()));
         let fine_dims = dims.map(|n| n * sub);
         // A fine sample by fine lattice index; `None` in coarse cells that were not split (their neighbours'
         // secants are left out: those cells are empty, far from the surface at the coarse scale).
@@ -206,12 +210,8 @@ impl OccupancyGrid {
             let b = block[flat(dims, fi / sub, fj / sub, fk / sub)];
             (b != u32::MAX).then(|| fd[b as usize * per_block + flat([sub; 3], fi % sub, fj % sub, fk % sub)])
         };
-        let fine_local: Vec<f32> = split
-            .iter()
-            .flat_map(|&[i, j, k]| all([sub; 3]).map(move |[a, b, c]| [i * sub + a, j * sub + b, k * sub + c]))
-            .map(|[fi, fj, fk]| local_slope_at(fine_dims, fine, [fi, fj, fk], &fine_at))
-            .collect();
-        let fine_radius: Vec<f32> =
+        let fine_local: Vec<f32> = fine_cells().map(|f| local_slope_at(fine_dims, fine, f, &fine_at)).collect();
+        let mut fine_radius: Vec<f32> =
             fd.iter().zip(&fine_local).map(|(&v, &s)| empty_radius(v, s, lipschitz, fine, &settings)).collect();
         // In fine cells left to the field, its value over the cell's own measured slope estimates the distance
         // there (a step past the surface is caught by the tracer's sign test and bisected); never below the
@@ -223,24 +223,17 @@ impl OccupancyGrid {
         // that cell's centre; its box is at most a fine half diagonal nearer.
         let half_fine = 0.5 * 3f32.sqrt() * fine;
         let mut occupied = vec![false; fine_dims.iter().product()];
-        for (b, &[i, j, k]) in split.iter().enumerate() {
-            for [a, bb, c] in all([sub; 3]) {
-                if fine_radius[b * per_block + flat([sub; 3], a, bb, c)].is_nan() {
-                    occupied[flat(fine_dims, i * sub + a, j * sub + bb, k * sub + c)] = true;
-                }
+        for (at, [fi, fj, fk]) in fine_cells().enumerate() {
+            if fine_radius[at].is_nan() {
+                occupied[flat(fine_dims, fi, fj, fk)] = true;
             }
         }
         let transform = squared_distance_transform(&occupied, fine_dims);
         let clearance = |f: usize| transform[f].sqrt() * fine - half_fine;
-        let mut fine_radius = fine_radius;
-        for (b, &[i, j, k]) in split.iter().enumerate() {
-            for [a, bb, c] in all([sub; 3]) {
-                let (at, f) =
-                    (b * per_block + flat([sub; 3], a, bb, c), flat(fine_dims, i * sub + a, j * sub + bb, k * sub + c));
-                let r = fine_radius[at];
-                if !r.is_nan() {
-                    fine_radius[at] = r.abs().max(clearance(f)).copysign(r);
-                }
+        for (at, [fi, fj, fk]) in fine_cells().enumerate() {
+            let r = fine_radius[at];
+            if !r.is_nan() {
+                fine_radius[at] = r.abs().max(clearance(flat(fine_dims, fi, fj, fk))).copysign(r);
             }
         }
         // Coarse cells: the clearance of the fine cell holding the centre, less the centre's offset from it
