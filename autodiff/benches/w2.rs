@@ -9,15 +9,14 @@
 //! gradients of the total with respect to all weights, then one `autodiff::optim::Adam` update
 //! (lr 1e-4).
 //!
-//! Group `fused`: the same step on the hand-scheduled path ([`fused::step_forward`] and
-//! [`fused::step_backward`]) minus the encoding (features precomputed; the eikonal term on
+//! Group `fused`: the same step on the hand-scheduled path ([`fused::step`]) minus the encoding (features precomputed; the eikonal term on
 //! `dd/dE` directly), with the tape's full step measured beside it in the same run. Its
 //! throughput counts the step's GEMM FLOPs (7 passes of 4096 rows through the network).
 //!
 //! `cargo bench -p nsr-autodiff --bench w2` (`-- fused/` for the fused group alone)
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use ndarray::Array2;
+use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use nsr_autodiff::fused::{self, Dense, ReluMlp};
 use nsr_autodiff::optim::Adam;
 use nsr_autodiff::{ParamSet, Tape, Var, concat, grad};
@@ -92,7 +91,36 @@ fn step(ps: &mut ParamSet<f32>, adam: &mut Adam<f32>, surface: &Array2<f32>, ran
     loss.item()
 }
 
-/// One fused step: forward, the points loss's cotangents by hand, backward, Adam.
+/// The points loss's cotangents by hand: d/dd of mean |d| (surface rows), of 0.1 mean exp(-100 |d|) (eikonal
+/// rows), and of 0.02 mean | |G| - 1 | with respect to G.
+struct PointsLoss {
+    ns: f32,
+    ne: f32,
+}
+
+impl fused::RowCotangents for PointsLoss {
+    fn surface(&self, _: std::ops::Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+        cot_d.iter_mut().zip(d).for_each(|(c, d)| *c = d.signum() / self.ns);
+    }
+
+    fn eikonal(
+        &self,
+        _: std::ops::Range<usize>,
+        d: &[f32],
+        grad: ArrayView2<'_, f32>,
+        cot_d: &mut [f32],
+        mut cot_grad: ArrayViewMut2<'_, f32>,
+    ) {
+        cot_d.iter_mut().zip(d).for_each(|(c, d)| *c = -10.0 * (-100.0 * d.abs()).exp() * d.signum() / self.ne);
+        for (g, mut c) in grad.rows().into_iter().zip(cot_grad.rows_mut()) {
+            let norm = g.dot(&g).sqrt();
+            let k = 0.02 * (norm - 1.0).signum() / (self.ne * norm.max(1e-12));
+            c.zip_mut_with(&g, |c, &g| *c = k * g);
+        }
+    }
+}
+
+/// One fused step: forward, the cotangents chunk by chunk, backward, Adam.
 fn fused_step(
     ps: &mut ParamSet<f32>,
     adam: &mut Adam<f32>,
@@ -106,20 +134,9 @@ fn fused_step(
             .collect(),
         skips: &[],
     };
-    let fwd = fused::step_forward(&mlp, es.view(), ee.view());
-    let (ns, ne) = (fwd.d_surface.len() as f32, fwd.d_eikonal.len() as f32);
-    // d/dd of mean |d|, of 0.1 mean exp(-100 |d|), and of 0.02 mean | |G| - 1 | with respect to G.
-    let cs: Vec<f32> = fwd.d_surface.iter().map(|d| d.signum() / ns).collect();
-    let ce: Vec<f32> = fwd.d_eikonal.iter().map(|d| -10.0 * (-100.0 * d.abs()).exp() * d.signum() / ne).collect();
-    let mut cg = fwd.grad_eikonal.clone();
-    let mut loss = 0.0;
-    for mut row in cg.rows_mut() {
-        let norm = row.dot(&row).sqrt();
-        loss += (norm - 1.0).abs();
-        let k = 0.02 * (norm - 1.0).signum() / (ne * norm.max(1e-12));
-        row.map_inplace(|g| *g *= k);
-    }
-    fused::step_backward(&mlp, &fwd, &cs, &ce, cg.view(), grads);
+    let cot = PointsLoss { ns: es.nrows() as f32, ne: ee.nrows() as f32 };
+    let out = fused::step(&mlp, es.view(), ee.view(), &cot, grads);
+    let loss = out.grad_eikonal.rows().into_iter().map(|r| (r.dot(&r).sqrt() - 1.0).abs()).sum::<f32>();
     drop(mlp);
     for (p, g) in ps.iter_mut().zip(grads.iter()) {
         p.grad_mut().assign(g);

@@ -11,9 +11,9 @@
 //! `f32` is for work, `f64` for gradient checks; matrix multiplies of `f32` run on an AVX-512
 //! kernel when the CPU has one (see [`gemm`]), with bias and ReLU folded into its epilogue by
 //! [`Var::linear`]. [`fused::forward`] runs a stack of dense layers without a tape, chunked so
-//! activations stay in cache (inference for rendering); [`fused::step_forward`] and
-//! [`fused::step_backward`] are a ReLU MLP's training pass with an input-gradient loss scheduled by
-//! hand (7 GEMM passes instead of the tape's 9, tested against the tape). Hot loops flush denormals ([`ftz`]).
+//! activations stay in cache (inference for rendering); [`fused::step`] is a ReLU MLP's training
+//! pass with an input-gradient loss scheduled by hand (7 GEMM passes instead of the tape's 9, each
+//! chunk of rows forward and backward while it is in cache, tested against the tape). Hot loops flush denormals ([`ftz`]).
 //!
 //! Values are 2-D: points are `N x 3`, biases `1 x C`, losses `1 x 1`; broadcasting follows
 //! numpy on both axes. Make a fresh [`Tape`] per step; [`Tape::no_grad`] records nothing.

@@ -39,11 +39,15 @@ fn assert_same_grads(a: &SdfNetwork, b: &SdfNetwork) {
 
 #[test]
 fn fused_step_equals_tape_step() {
-    for (skips, with_normals) in [(vec![], false), (vec![2], false), (vec![], true)] {
+    // The last case spans several of the fused step's parts (row blocks that ask for their cotangents separately),
+    // with the cloud's rows (normal term) and the random rows meeting inside one.
+    for (skips, with_normals, n_s, n_r) in
+        [(vec![], false, 37, 53), (vec![2], false, 37, 53), (vec![], true, 37, 53), (vec![], true, 300, 530)]
+    {
         let mut rng = Pcg64::seed_from_u64(7);
-        let surface = points(&mut rng, 37, 1.0);
+        let surface = points(&mut rng, n_s, 1.0);
         let normals = unit_rows(&surface);
-        let random = points(&mut rng, 53, 2.0);
+        let random = points(&mut rng, n_r, 2.0);
         let weights = LossWeights { inter: 0.1, eikonal: 0.02, normal: if with_normals { 0.5 } else { 0.0 } };
         let batch =
             Batch { surface: surface.view(), normals: with_normals.then(|| normals.view()), random: random.view() };

@@ -4,7 +4,7 @@
 //! K <= 155 and N = 128, packing A by scalar gathers costs about a third of the multiply, and
 //! the weights (the B operand of 4 of the 7 passes) would be repacked for every chunk. Here:
 //! - [`rows_packed`]: `C = epi(A B)` for a chunk of rows A (row-major) against weights packed
-//!   once per step; the 12 x 32 register tile broadcasts A straight from its rows. The
+//!   once per step; the 6 x 64 register tile broadcasts A straight from its rows. The
 //!   epilogue folds in accumulation, bias, ReLU or a ReLU *mask* read from the saved layer
 //!   output (`[h > 0]`), so no pass re-reads the result.
 //! - [`at_b`]: `C += P^T U` for the weight gradients: a row of P and a row of U at each depth
@@ -16,14 +16,24 @@ use super::rows::Epilogue;
 use ndarray::{ArrayView2, ArrayViewMut2};
 use std::arch::x86_64::*;
 
-/// Rows of the register tile.
-const MR: usize = 12;
-/// Columns of the register tile (two zmm).
-pub(super) const NR: usize = 32;
+/// Rows of [`rows_packed`]'s register tile.
+const ROWS_MR: usize = 6;
+/// Columns of [`rows_packed`]'s register tile and packed panels (four zmm): 6 x 64 loads 10
+/// vectors per 24 FMAs where 12 x 32 loads 14, needs 6 row pointers of A where 12 spill into
+/// a chain of address additions, and reads each row of A twice per 128 columns, not 4 times
+/// (measured alone, one thread, in L2: 160-168 GFLOP/s against 144-153).
+const PANEL: usize = 64;
+/// Rows of [`at_b`]'s register tile (its P operand is broadcast from one contiguous row, so
+/// 12 need one pointer).
+const GRAD_MR: usize = 12;
+/// Columns of [`at_b`]'s register tile (two zmm; 6 x 64 measured 4% slower here).
+const GRAD_PANEL: usize = 32;
+/// Floats per zmm.
+const LANES: usize = 16;
 /// Depth block of [`at_b`] (measured: 8% faster than unblocked 256-row chunks).
 const GRAD_KC: usize = 64;
 
-/// A `k x n` matrix packed into column panels of [`NR`]: `[panel][k][NR]`, zero padded.
+/// A `k x n` matrix packed into column panels of [`PANEL`]: `[panel][k][PANEL]`, zero padded.
 pub(super) struct Packed {
     k: usize,
     n: usize,
@@ -34,9 +44,9 @@ impl Packed {
     /// Packs `b` (any layout).
     pub fn new(b: ArrayView2<'_, f32>) -> Packed {
         let (k, n) = b.dim();
-        let mut data = vec![0.0; n.div_ceil(NR) * k * NR];
+        let mut data = vec![0.0; n.div_ceil(PANEL) * k * PANEL];
         for ((kk, j), &v) in b.indexed_iter() {
-            data[((j / NR) * k + kk) * NR + j % NR] = v;
+            data[((j / PANEL) * k + kk) * PANEL + j % PANEL] = v;
         }
         Packed { k, n, data }
     }
@@ -84,47 +94,58 @@ unsafe fn rows_packed_impl(
     epi: Epilogue<'_>,
     mask: Option<(*const f32, usize)>,
 ) {
-    let panels = b.n.div_ceil(NR);
-    // Panel-major: one packed panel of B (k x NR, 16 KiB at k = 128) stays in L1 while the
+    let panels = b.n.div_ceil(PANEL);
+    // Panel-major: one packed panel of B (k x PANEL, 32 KiB at k = 128) stays in L1 while the
     // chunk's rows stream past it from L2.
     for p in 0..panels {
-        for r0 in (0..m).step_by(MR) {
-            let h = MR.min(m - r0);
-            let c0 = p * NR;
-            let (m0, m1) = col_masks(NR.min(b.n - c0));
-            // SAFETY: row r0 + i < m and columns below n; the packed panel holds k x NR floats.
+        let c0 = p * PANEL;
+        let w = PANEL.min(b.n - c0);
+        let masks = lane_masks(w);
+        for r0 in (0..m).step_by(ROWS_MR) {
+            // SAFETY: row r0 + i < m and columns below n; the packed panel holds k x PANEL floats.
             unsafe {
                 let t = Tile {
                     k,
                     a: a.add(r0 * lda),
                     lda,
-                    b: b.data.as_ptr().add(p * k * NR),
+                    b: b.data.as_ptr().add(p * k * PANEL),
                     c: c.add(r0 * ldc + c0),
                     ldc,
-                    m0,
-                    m1,
+                    masks,
                     accumulate: epi.accumulate,
                     bias: epi.bias.map(|s| s.as_ptr().add(c0)),
                     relu: epi.relu,
                     mask: mask.map(|(ptr, ld)| (ptr.add(r0 * ld + c0), ld)),
                 };
-                match h {
-                    12 => t.run::<12>(),
-                    11 => t.run::<11>(),
-                    10 => t.run::<10>(),
-                    9 => t.run::<9>(),
-                    8 => t.run::<8>(),
-                    7 => t.run::<7>(),
-                    6 => t.run::<6>(),
-                    5 => t.run::<5>(),
-                    4 => t.run::<4>(),
-                    3 => t.run::<3>(),
-                    2 => t.run::<2>(),
-                    _ => t.run::<1>(),
+                macro_rules! by_vectors {
+                    ($h:literal) => {
+                        match w.div_ceil(LANES) {
+                            4 => t.run::<$h, 4>(),
+                            3 => t.run::<$h, 3>(),
+                            2 => t.run::<$h, 2>(),
+                            _ => t.run::<$h, 1>(),
+                        }
+                    };
+                }
+                match ROWS_MR.min(m - r0) {
+                    6 => by_vectors!(6),
+                    5 => by_vectors!(5),
+                    4 => by_vectors!(4),
+                    3 => by_vectors!(3),
+                    2 => by_vectors!(2),
+                    _ => by_vectors!(1),
                 }
             }
         }
     }
+}
+
+/// Lane masks of the four zmm of a panel `w` columns wide (`w <= PANEL`).
+fn lane_masks(w: usize) -> [__mmask16; 4] {
+    std::array::from_fn(|v| {
+        let live = w.saturating_sub(v * LANES).min(LANES);
+        ((1u32 << live) - 1) as u16
+    })
 }
 
 /// Whether `x` is rows of contiguous floats at a nonnegative row stride (strides of axes of
@@ -138,20 +159,40 @@ fn ld(x: &ArrayView2<'_, f32>) -> usize {
     if x.nrows() > 1 { x.strides()[0] as usize } else { 0 }
 }
 
-/// Lane masks for a panel `w` columns wide (`w <= NR`).
-fn col_masks(w: usize) -> (__mmask16, __mmask16) {
-    let m0 = if w >= 16 { 0xFFFF } else { ((1u32 << w) - 1) as u16 };
-    let m1 = if w >= 32 {
-        0xFFFF
-    } else if w > 16 {
-        ((1u32 << (w - 16)) - 1) as u16
-    } else {
-        0
-    };
-    (m0, m1)
+/// The depth loop of a [`rows_packed`] tile: `H` rows of A (at `a`, row stride `lda`) times
+/// `V` zmm of a packed panel. Not inlined, so that the accumulators live in registers whatever
+/// the epilogue does with them (inlined, LLVM kept a memory copy of the array when it did not
+/// unroll the epilogue, and stored all 24 zmm on every depth step: 2.5x slower).
+///
+/// # Safety
+/// AVX-512F; `H` rows of `k` floats at `a`, and `k` rows of `PANEL` floats at `b`.
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+unsafe fn products<const H: usize, const V: usize>(
+    k: usize,
+    a: *const f32,
+    lda: usize,
+    mut b: *const f32,
+) -> [[__m512; V]; H] {
+    let mut acc = [[_mm512_setzero_ps(); V]; H];
+    // SAFETY (whole body): as the caller guarantees.
+    unsafe {
+        let rows: [*const f32; H] = std::array::from_fn(|i| a.add(i * lda));
+        for kk in 0..k {
+            let bv: [__m512; V] = std::array::from_fn(|v| _mm512_loadu_ps(b.add(v * LANES)));
+            for (acc, row) in acc.iter_mut().zip(&rows) {
+                let x = _mm512_set1_ps(*row.add(kk));
+                for (acc, &bv) in acc.iter_mut().zip(&bv) {
+                    *acc = _mm512_fmadd_ps(x, bv, *acc);
+                }
+            }
+            b = b.add(PANEL);
+        }
+    }
+    acc
 }
 
-/// One `H x NR` tile of [`rows_packed`].
+/// One `H x PANEL` tile of [`rows_packed`].
 struct Tile {
     k: usize,
     a: *const f32,
@@ -159,8 +200,7 @@ struct Tile {
     b: *const f32,
     c: *mut f32,
     ldc: usize,
-    m0: __mmask16,
-    m1: __mmask16,
+    masks: [__mmask16; 4],
     accumulate: bool,
     bias: Option<*const f32>,
     relu: bool,
@@ -168,58 +208,42 @@ struct Tile {
 }
 
 impl Tile {
+    /// The tile's first `V` zmm of columns (the rest are past n).
+    ///
     /// # Safety
     /// AVX-512F; `H` rows of A (k floats each), of C and of the mask exist at the pointers.
     #[target_feature(enable = "avx512f")]
     #[inline]
-    unsafe fn run<const H: usize>(&self) {
-        let mut acc = [[_mm512_setzero_ps(); 2]; H];
-        let mut b = self.b;
-        // SAFETY (whole body): as the caller guarantees; masks keep C accesses inside n.
+    unsafe fn run<const H: usize, const V: usize>(&self) {
+        // SAFETY (whole body): as the caller guarantees; the packed panel is zero padded to
+        // PANEL columns, and masks keep C, bias and mask accesses inside n.
         unsafe {
-            // Row pointers up front: the broadcasts then have independent addresses instead of
-            // a chain of stride additions per depth step.
-            let rows: [*const f32; H] = std::array::from_fn(|i| self.a.add(i * self.lda));
-            for kk in 0..self.k {
-                let b0 = _mm512_loadu_ps(b);
-                let b1 = _mm512_loadu_ps(b.add(16));
-                for (acc, row) in acc.iter_mut().zip(&rows) {
-                    let x = _mm512_set1_ps(*row.add(kk));
-                    acc[0] = _mm512_fmadd_ps(x, b0, acc[0]);
-                    acc[1] = _mm512_fmadd_ps(x, b1, acc[1]);
-                }
-                b = b.add(NR);
-            }
-            let (m0, m1) = (self.m0, self.m1);
+            let acc = products::<H, V>(self.k, self.a, self.lda, self.b);
             let zero = _mm512_setzero_ps();
-            let (bias0, bias1) = match self.bias {
-                Some(p) => (_mm512_maskz_loadu_ps(m0, p), _mm512_maskz_loadu_ps(m1, p.add(16))),
-                None => (zero, zero),
-            };
+            let bias: [__m512; V] = std::array::from_fn(|v| match self.bias {
+                Some(p) => _mm512_maskz_loadu_ps(self.masks[v], p.add(v * LANES)),
+                None => zero,
+            });
             for (i, acc) in acc.iter().enumerate() {
                 let p = self.c.add(i * self.ldc);
-                let (mut r0, mut r1) = (acc[0], acc[1]);
-                if self.accumulate {
-                    r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(m0, p));
-                    r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(m1, p.add(16)));
+                for v in 0..V {
+                    let (m, at) = (self.masks[v], v * LANES);
+                    let mut r = acc[v];
+                    if self.accumulate {
+                        r = _mm512_add_ps(r, _mm512_maskz_loadu_ps(m, p.add(at)));
+                    }
+                    if self.bias.is_some() {
+                        r = _mm512_add_ps(r, bias[v]);
+                    }
+                    if self.relu {
+                        r = _mm512_max_ps(r, zero);
+                    }
+                    if let Some((h, ldh)) = self.mask {
+                        let hv = _mm512_maskz_loadu_ps(m, h.add(i * ldh + at));
+                        r = _mm512_maskz_mov_ps(_mm512_mask_cmp_ps_mask::<_CMP_GT_OQ>(m, hv, zero), r);
+                    }
+                    _mm512_mask_storeu_ps(p.add(at), m, r);
                 }
-                if self.bias.is_some() {
-                    r0 = _mm512_add_ps(r0, bias0);
-                    r1 = _mm512_add_ps(r1, bias1);
-                }
-                if self.relu {
-                    r0 = _mm512_max_ps(r0, zero);
-                    r1 = _mm512_max_ps(r1, zero);
-                }
-                if let Some((h, ldh)) = self.mask {
-                    let h = h.add(i * ldh);
-                    let k0 = _mm512_mask_cmp_ps_mask::<_CMP_GT_OQ>(m0, _mm512_maskz_loadu_ps(m0, h), zero);
-                    let k1 = _mm512_mask_cmp_ps_mask::<_CMP_GT_OQ>(m1, _mm512_maskz_loadu_ps(m1, h.add(16)), zero);
-                    r0 = _mm512_maskz_mov_ps(k0, r0);
-                    r1 = _mm512_maskz_mov_ps(k1, r1);
-                }
-                _mm512_mask_storeu_ps(p, m0, r0);
-                _mm512_mask_storeu_ps(p.add(16), m1, r1);
             }
         }
     }
@@ -265,13 +289,14 @@ unsafe fn at_b_impl(
     ldc: usize,
     accumulate: bool,
 ) {
-    // Depth blocks of GRAD_KC rows: one block's U panel (GRAD_KC x NR) and P columns stay in
-    // L1 across the row tiles, where all 256 rows of a chunk would overflow it.
+    // Depth blocks of GRAD_KC rows: one block's U panel (GRAD_KC x GRAD_PANEL) and P columns
+    // stay in L1 across the row tiles, where all 256 rows of a chunk would overflow it.
     for k0 in (0..k).step_by(GRAD_KC) {
         let kc = GRAD_KC.min(k - k0);
-        for c0 in (0..n).step_by(NR) {
-            let (m0, m1) = col_masks(NR.min(n - c0));
-            for r0 in (0..m).step_by(MR) {
+        for c0 in (0..n).step_by(GRAD_PANEL) {
+            let w = GRAD_PANEL.min(n - c0);
+            let masks = lane_masks(w);
+            for r0 in (0..m).step_by(GRAD_MR) {
                 // SAFETY: rows k0..k0+kc, columns r0 + i < m of P and c0 + j < n of U and C
                 // (masked).
                 unsafe {
@@ -283,23 +308,27 @@ unsafe fn at_b_impl(
                         ldu,
                         c: c.add(r0 * ldc + c0),
                         ldc,
-                        m0,
-                        m1,
+                        masks,
                         accumulate: accumulate || k0 > 0,
                     };
-                    match MR.min(m - r0) {
-                        12 => t.run::<12>(),
-                        11 => t.run::<11>(),
-                        10 => t.run::<10>(),
-                        9 => t.run::<9>(),
-                        8 => t.run::<8>(),
-                        7 => t.run::<7>(),
-                        6 => t.run::<6>(),
-                        5 => t.run::<5>(),
-                        4 => t.run::<4>(),
-                        3 => t.run::<3>(),
-                        2 => t.run::<2>(),
-                        _ => t.run::<1>(),
+                    macro_rules! by_vectors {
+                        ($h:literal) => {
+                            if w > LANES { t.run::<$h, 2>() } else { t.run::<$h, 1>() }
+                        };
+                    }
+                    match GRAD_MR.min(m - r0) {
+                        12 => by_vectors!(12),
+                        11 => by_vectors!(11),
+                        10 => by_vectors!(10),
+                        9 => by_vectors!(9),
+                        8 => by_vectors!(8),
+                        7 => by_vectors!(7),
+                        6 => by_vectors!(6),
+                        5 => by_vectors!(5),
+                        4 => by_vectors!(4),
+                        3 => by_vectors!(3),
+                        2 => by_vectors!(2),
+                        _ => by_vectors!(1),
                     }
                 }
             }
@@ -307,7 +336,40 @@ unsafe fn at_b_impl(
     }
 }
 
-/// One `H x NR` tile of [`at_b`].
+/// The depth loop of an [`at_b`] tile: `sum_k P[k, i] U[k, ..]` for `H` columns of P and `V`
+/// zmm of U. Not inlined, for the reason [`products`] is not.
+///
+/// # Safety
+/// AVX-512F; `k` rows of P (`H` floats from `p`, stride `ldp`) and of U (masked, stride `ldu`).
+#[target_feature(enable = "avx512f")]
+#[inline(never)]
+unsafe fn grad_products<const H: usize, const V: usize>(
+    k: usize,
+    p: *const f32,
+    ldp: usize,
+    u: *const f32,
+    ldu: usize,
+    masks: [__mmask16; 4],
+) -> [[__m512; V]; H] {
+    let mut acc = [[_mm512_setzero_ps(); V]; H];
+    // SAFETY (whole body): as the caller guarantees.
+    unsafe {
+        for kk in 0..k {
+            let up = u.add(kk * ldu);
+            let bv: [__m512; V] = std::array::from_fn(|v| _mm512_maskz_loadu_ps(masks[v], up.add(v * LANES)));
+            let pp = p.add(kk * ldp);
+            for (i, acc) in acc.iter_mut().enumerate() {
+                let x = _mm512_set1_ps(*pp.add(i));
+                for (acc, &bv) in acc.iter_mut().zip(&bv) {
+                    *acc = _mm512_fmadd_ps(x, bv, *acc);
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// One `H x GRAD_PANEL` tile of [`at_b`].
 struct GradTile {
     k: usize,
     p: *const f32,
@@ -316,42 +378,29 @@ struct GradTile {
     ldu: usize,
     c: *mut f32,
     ldc: usize,
-    m0: __mmask16,
-    m1: __mmask16,
+    masks: [__mmask16; 4],
     /// Add to C (else overwrite it).
     accumulate: bool,
 }
 
 impl GradTile {
+    /// The tile's first `V` zmm of columns (the rest are past n).
+    ///
     /// # Safety
-    /// AVX-512F; k rows of P (H floats from `p`) and of U (masked NR from `u`), H rows of C.
+    /// AVX-512F; k rows of P (H floats from `p`) and of U (masked, from `u`), H rows of C.
     #[target_feature(enable = "avx512f")]
     #[inline]
-    unsafe fn run<const H: usize>(&self) {
-        let mut acc = [[_mm512_setzero_ps(); 2]; H];
-        let (m0, m1) = (self.m0, self.m1);
+    unsafe fn run<const H: usize, const V: usize>(&self) {
         // SAFETY (whole body): as the caller guarantees; masks keep U and C accesses inside n.
         unsafe {
-            for kk in 0..self.k {
-                let up = self.u.add(kk * self.ldu);
-                let b0 = _mm512_maskz_loadu_ps(m0, up);
-                let b1 = _mm512_maskz_loadu_ps(m1, up.add(16));
-                let pp = self.p.add(kk * self.ldp);
-                for (i, acc) in acc.iter_mut().enumerate() {
-                    let x = _mm512_set1_ps(*pp.add(i));
-                    acc[0] = _mm512_fmadd_ps(x, b0, acc[0]);
-                    acc[1] = _mm512_fmadd_ps(x, b1, acc[1]);
-                }
-            }
+            let acc = grad_products::<H, V>(self.k, self.p, self.ldp, self.u, self.ldu, self.masks);
             for (i, acc) in acc.iter().enumerate() {
                 let cp = self.c.add(i * self.ldc);
-                let (mut r0, mut r1) = (acc[0], acc[1]);
-                if self.accumulate {
-                    r0 = _mm512_add_ps(r0, _mm512_maskz_loadu_ps(m0, cp));
-                    r1 = _mm512_add_ps(r1, _mm512_maskz_loadu_ps(m1, cp.add(16)));
+                for (v, &r) in acc.iter().enumerate() {
+                    let (m, at) = (self.masks[v], v * LANES);
+                    let r = if self.accumulate { _mm512_add_ps(r, _mm512_maskz_loadu_ps(m, cp.add(at))) } else { r };
+                    _mm512_mask_storeu_ps(cp.add(at), m, r);
                 }
-                _mm512_mask_storeu_ps(cp, m0, r0);
-                _mm512_mask_storeu_ps(cp.add(16), m1, r1);
             }
         }
     }
@@ -374,7 +423,7 @@ mod tests {
             eprintln!("no AVX-512 on this CPU; kernels not exercised");
             return;
         }
-        for &(m, k, n) in &[(1, 1, 1), (11, 7, 33), (12, 27, 32), (25, 40, 65), (13, 3, 17)] {
+        for &(m, k, n) in &[(1, 1, 1), (11, 7, 33), (12, 27, 32), (25, 40, 65), (13, 3, 17), (7, 5, 100), (6, 9, 64)] {
             // A with a row stride wider than k (a view into a wider buffer), as the saved layers are.
             let wide = fill((m, k + 5), 1);
             let a = wide.slice(s![.., ..k]);

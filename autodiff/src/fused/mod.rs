@@ -1,11 +1,12 @@
 //! Hand-scheduled paths for the toolkit's MLPs, without a tape.
 //!
 //! [`forward`] (or [`DenseStack`], packed once for many calls) runs a stack of dense layers
-//! for inference (rendering), chunked so activations stay in cache. [`step_forward`] and
-//! [`step_backward`] are one training step of a ReLU MLP with an input-gradient (eikonal) loss:
-//! distances, their gradients with respect to the features, and the weight gradients of any
-//! loss on both, reverse-over-reverse as the tape would compute it but in 7 GEMM passes per
-//! surface-plus-eikonal pair of points (the tape records dozens of ops), on AVX-512 kernels with bias, ReLU and masks in their epilogues.
+//! for inference (rendering), chunked so activations stay in cache. [`step`] is one training
+//! step of a ReLU MLP with an input-gradient (eikonal) loss: distances, their gradients with
+//! respect to the features, and the weight gradients of any row-wise loss on both
+//! ([`RowCotangents`]), reverse-over-reverse as the tape would compute it but in 7 GEMM passes
+//! per surface-plus-eikonal pair of points (the tape records dozens of ops), on AVX-512
+//! kernels with bias, ReLU and masks in their epilogues; [`gradients`] is its first half.
 //! Both are tested against the generic tape (`tests/fused.rs`, `tests/fused_train.rs`,
 //! `tests/fused_train_portable.rs`).
 
@@ -18,4 +19,4 @@ mod train;
 
 pub use forward::{CHUNK_ROWS, Dense, DenseStack, forward};
 pub use net::ReluMlp;
-pub use train::{StepForward, TRAIN_CHUNK_ROWS, step_backward, step_forward, step_forward_with};
+pub use train::{RowCotangents, StepOutput, TRAIN_CHUNK_ROWS, gradients, step, step_with};

@@ -12,11 +12,14 @@
 //! an ordinary backward pass. In GEMM passes per layer: eikonal rows forward, `u`, `v`, `dW`
 //! (4); surface rows forward, deltas, `dW` (3).
 //!
-//! Rows are split over the cores in parts, each part runs [`TRAIN_CHUNK_ROWS`] rows at a time
-//! through all layers (so one layer's output is still in L2 when the next reads it), keeps
-//! every layer's output and `u` for the backward pass, and sums weight gradients into its own
-//! partials, added up at the end. Those buffers are recycled between steps (a pool the
-//! [`StepForward`] returns its parts to when dropped), so a step faults in no fresh pages.
+//! Rows are split over the cores in parts. Each part runs [`TRAIN_CHUNK_ROWS`] rows at a time
+//! through the *whole* step: forward, input gradient, the caller's cotangents for those rows
+//! ([`RowCotangents`]), and both backward terms, summing weight gradients into its own
+//! partials, added up at the end. So every activation the backward pass reads is still in L2
+//! (saving a whole step's activations instead streams ~40 MB through memory per step, which
+//! measured 15-20% slower, more when other processes load the memory bus). That needs a loss
+//! whose cotangent for a row depends on that row alone, as the SPEC losses (means of per-row
+//! terms) do. The buffers are recycled between steps, so a step faults in no fresh pages.
 
 use super::net::{Plan, ReluMlp};
 use super::rows::{
@@ -29,8 +32,8 @@ use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
 
-/// Rows one part runs through all layers at a time: a 256 x 128 f32 activation is 128 KiB, so
-/// a chunk's outputs, `u` and masks of all layers (~1.5 MiB for 6 x 128) stay in the 2 MiB L2.
+/// Rows a part runs through the whole step at a time: a 256 x 128 f32 activation is 128 KiB,
+/// so a chunk's outputs and `u` of all layers (~1.5 MiB for 6 x 128) stay in the 2 MiB L2.
 pub const TRAIN_CHUNK_ROWS: usize = 256;
 
 /// Fewest rows worth a part of their own (a rayon fork costs ~10 us, a 128-row chunk ~100 us).
@@ -40,63 +43,67 @@ const MIN_PART_ROWS: usize = 128;
 /// another process; more cost one more weight-gradient partial (~0.4 MB) each to add up.
 const PARTS_PER_THREAD: usize = 2;
 
-/// Parts kept for reuse (a few steps' worth on a many-core machine).
+/// Workspaces kept for reuse (a few steps' worth on a many-core machine).
 const POOL_MAX: usize = 64;
 
-/// What the forward pass produces, plus the saved activations [`step_backward`] needs.
-pub struct StepForward {
+/// A loss's cotangents, asked for a chunk of rows at a time as soon as the step has computed
+/// those rows' distances (and, for eikonal rows, their gradients). Called from the worker
+/// threads, in no fixed order; each call must overwrite every entry of its outputs (they
+/// arrive zeroed).
+pub trait RowCotangents: Sync {
+    /// `dL/dd` for surface rows `rows` (indices into the step's surface set), whose distances
+    /// are `d`.
+    fn surface(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]);
+
+    /// `dL/dd` and `dL/d(dd/dE)` (`rows.len() x F`) for eikonal rows `rows`, whose distances
+    /// are `d` and gradients with respect to the features `grad`.
+    fn eikonal(
+        &self,
+        rows: Range<usize>,
+        d: &[f32],
+        grad: ArrayView2<'_, f32>,
+        cot_d: &mut [f32],
+        cot_grad: ArrayViewMut2<'_, f32>,
+    );
+}
+
+/// What a step computes on its way to the gradients.
+pub struct StepOutput {
     /// `d` for each surface row.
     pub d_surface: Vec<f32>,
     /// `d` for each eikonal row.
     pub d_eikonal: Vec<f32>,
     /// `N_e x F`: `dd/dE` for each eikonal row.
     pub grad_eikonal: Array2<f32>,
-    saved: Saved,
 }
 
-/// Saved state; returns its buffers to the pool on drop (so `StepForward`'s public fields
-/// may still be moved out).
-struct Saved {
-    plan: Plan,
-    kernel: Kernel,
-    /// The forward pass's weights, packed, reused by the backward pass.
-    wts: Weights,
-    parts: Vec<Part>,
-}
-
-impl Drop for Saved {
-    fn drop(&mut self) {
-        let mut pool = lock(&POOL);
-        for p in self.parts.drain(..) {
-            if pool.len() < POOL_MAX {
-                pool.push(p);
-            }
-        }
-    }
-}
-
-/// The rows one worker owns, with everything saved for them.
+/// One part's chunk buffers and weight-gradient partials.
 #[derive(Default)]
-struct Part {
-    /// Its surface rows (of the caller's arrays).
-    surface: Range<usize>,
-    /// Its eikonal rows.
-    eikonal: Range<usize>,
-    /// Features, surface rows then eikonal rows, `F` wide.
+struct Workspace {
+    acts: Acts,
+    sc: Scratch,
+}
+
+/// A chunk's saved activations.
+#[derive(Default)]
+struct Acts {
+    /// Features, `F` wide.
     x: Vec<f32>,
-    /// Output of each hidden layer, same rows, row stride [`Plan::stride`] (features appended
-    /// when the next layer is a skip).
+    /// Output of each hidden layer, row stride [`Plan::stride`] (features appended when the
+    /// next layer is a skip).
     h: Vec<Vec<f32>>,
-    /// `u_l` of each hidden layer, eikonal rows only.
+    /// `u_l` of each hidden layer (eikonal chunks).
     u: Vec<Vec<f32>>,
-    /// Backward-pass buffers and weight-gradient partials.
-    scratch: Mutex<Scratch>,
 }
 
 #[derive(Default)]
 struct Scratch {
     ping: Vec<f32>,
     pong: Vec<f32>,
+    /// The chunk's cotangents of `d`.
+    s: Vec<f32>,
+    /// The chunk's cotangents of `dd/dE`, `F` wide.
+    cg: Vec<f32>,
     /// `dW_l` partial, `in x out` row-major.
     gw: Vec<Vec<f32>>,
     /// Whether hidden layer `l`'s `gw` is still unwritten (its first product overwrites it,
@@ -106,7 +113,7 @@ struct Scratch {
     gb: Vec<Vec<f32>>,
 }
 
-static POOL: Mutex<Vec<Part>> = Mutex::new(Vec::new());
+static POOL: Mutex<Vec<Workspace>> = Mutex::new(Vec::new());
 
 /// Locks, ignoring poisoning: the buffers hold no invariant a panic could break.
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -118,49 +125,47 @@ fn fit(v: &mut Vec<f32>, n: usize) {
     v.resize(n, 0.0);
 }
 
-impl Part {
-    fn prepare(&mut self, plan: &Plan, surface: Range<usize>, eikonal: Range<usize>) {
-        let (ns, ne) = (surface.len(), eikonal.len());
-        let hidden = plan.layers() - 1;
-        fit(&mut self.x, (ns + ne) * plan.features);
-        self.h.resize_with(hidden, Vec::new);
-        self.u.resize_with(hidden, Vec::new);
+impl Workspace {
+    fn prepare(&mut self, plan: &Plan) {
+        let (c, f, hidden) = (TRAIN_CHUNK_ROWS, plan.features, plan.layers() - 1);
+        let Workspace { acts, sc } = self;
+        fit(&mut acts.x, c * f);
+        acts.h.resize_with(hidden, Vec::new);
+        acts.u.resize_with(hidden, Vec::new);
         for l in 0..hidden {
-            fit(&mut self.h[l], (ns + ne) * plan.stride(l));
-            fit(&mut self.u[l], ne * plan.outs[l]);
+            fit(&mut acts.h[l], c * plan.stride(l));
+            fit(&mut acts.u[l], c * plan.outs[l]);
         }
-        self.surface = surface;
-        self.eikonal = eikonal;
+        fit(&mut sc.ping, c * plan.widest());
+        fit(&mut sc.pong, c * plan.widest());
+        fit(&mut sc.s, c);
+        fit(&mut sc.cg, c * f);
+        sc.gw.resize_with(plan.layers(), Vec::new);
+        sc.gb.resize_with(plan.layers(), Vec::new);
+        let top = plan.layers() - 1;
+        for l in 0..plan.layers() {
+            fit(&mut sc.gw[l], plan.ins[l] * plan.outs[l]);
+            fit(&mut sc.gb[l], plan.outs[l]);
+            sc.gb[l].fill(0.0);
+        }
+        sc.gw[top].fill(0.0);
+        sc.fresh.clear();
+        sc.fresh.resize(top, true);
     }
+}
 
-    /// Layer `l`'s input for `rows` (part-local, surface rows first).
-    fn input(&self, plan: &Plan, l: usize, rows: Range<usize>) -> ArrayView2<'_, f32> {
+impl Acts {
+    /// Layer `l`'s input for the chunk's first `n` rows.
+    fn input(&self, plan: &Plan, l: usize, n: usize) -> ArrayView2<'_, f32> {
         if l == 0 {
-            view(&self.x, plan.features, rows, plan.features)
+            view(&self.x, plan.features, 0..n, plan.features)
         } else {
-            view(&self.h[l - 1], plan.ins[l], rows, plan.ins[l])
+            view(&self.h[l - 1], plan.ins[l], 0..n, plan.ins[l])
         }
     }
 }
 
 impl Scratch {
-    fn prepare(&mut self, plan: &Plan) {
-        let n = TRAIN_CHUNK_ROWS * plan.widest();
-        fit(&mut self.ping, n);
-        fit(&mut self.pong, n);
-        self.gw.resize_with(plan.layers(), Vec::new);
-        self.gb.resize_with(plan.layers(), Vec::new);
-        let top = plan.layers() - 1;
-        for l in 0..plan.layers() {
-            fit(&mut self.gw[l], plan.ins[l] * plan.outs[l]);
-            fit(&mut self.gb[l], plan.outs[l]);
-            self.gb[l].fill(0.0);
-        }
-        self.gw[top].fill(0.0);
-        self.fresh.clear();
-        self.fresh.resize(top, true);
-    }
-
     /// Zeros the partials no row wrote (a part without rows of either set).
     fn finish(&mut self) {
         for (gw, fresh) in self.gw.iter_mut().zip(&self.fresh) {
@@ -209,39 +214,103 @@ impl Weights {
     }
 }
 
-/// Forward for both point sets: surface rows get `d` only; eikonal rows get `d` and `dd/dE`.
-/// Uses the process's GEMM kernel ([`gemm::kernel`]).
+/// One training step: distances of the surface rows, distances and `dd/dE` of the eikonal
+/// rows, the loss's cotangents for them from `cot`, and `dL/dW_l`, `dL/db_l` written into
+/// `grads` (order w0, b0, w1, b1, ...; shapes of the weights, biases `1 x out`), overwriting.
+/// Equals what the generic tape gives for the same loss (reverse-over-reverse) up to f32
+/// summation order. Uses the process's GEMM kernel ([`gemm::kernel`]).
 ///
 /// # Panics
-/// If the network's shapes do not chain (see [`ReluMlp`]) or the two sets differ in width.
-pub fn step_forward(mlp: &ReluMlp<'_>, surface: ArrayView2<'_, f32>, eikonal: ArrayView2<'_, f32>) -> StepForward {
-    step_forward_with(gemm::kernel(), mlp, surface, eikonal)
+/// If the network's shapes do not chain (see [`ReluMlp`]), the two sets differ in width, or a
+/// gradient is misshapen.
+pub fn step(
+    mlp: &ReluMlp<'_>,
+    surface: ArrayView2<'_, f32>,
+    eikonal: ArrayView2<'_, f32>,
+    cot: &impl RowCotangents,
+    grads: &mut [Array2<f32>],
+) -> StepOutput {
+    step_with(gemm::kernel(), mlp, surface, eikonal, cot, grads)
 }
 
-/// [`step_forward`] on a chosen GEMM kernel (to compare the portable path with AVX-512);
-/// [`step_backward`] uses the same one.
+/// [`step`] on a chosen GEMM kernel (to compare the portable path with AVX-512).
 ///
 /// # Panics
-/// As [`step_forward`], and if `kernel` is AVX-512 on a CPU without it.
-pub fn step_forward_with(
+/// As [`step`], and if `kernel` is AVX-512 on a CPU without it.
+pub fn step_with(
     kernel: Kernel,
     mlp: &ReluMlp<'_>,
     surface: ArrayView2<'_, f32>,
     eikonal: ArrayView2<'_, f32>,
-) -> StepForward {
-    let f = surface.ncols();
+    cot: &impl RowCotangents,
+    grads: &mut [Array2<f32>],
+) -> StepOutput {
+    let plan = Plan::new(mlp, surface.ncols());
+    let nl = plan.layers();
+    assert_eq!(grads.len(), 2 * nl, "one weight and one bias gradient per layer");
+    for l in 0..nl {
+        assert_eq!(grads[2 * l].dim(), (plan.ins[l], plan.outs[l]), "layer {l}: weight gradient shape");
+        assert_eq!(grads[2 * l + 1].dim(), (1, plan.outs[l]), "layer {l}: bias gradient shape");
+    }
+    let (out, workspaces) = run_parts(kernel, &plan, mlp, surface, eikonal, Some(cot));
+    grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
+        let [gw, gb] = pair else { unreachable!("chunks of two") };
+        gw.fill(0.0);
+        gb.fill(0.0);
+        for ws in &workspaces {
+            gw.iter_mut().zip(&ws.sc.gw[l]).for_each(|(g, &p)| *g += p);
+            gb.iter_mut().zip(&ws.sc.gb[l]).for_each(|(g, &p)| *g += p);
+        }
+    });
+    recycle(workspaces);
+    out
+}
+
+/// Distances and `dd/dE` (`N x F`) of every row of `features`: the step's first half, with
+/// no loss (shading normals, slope estimates).
+///
+/// # Panics
+/// If the network's shapes do not chain (see [`ReluMlp`]).
+pub fn gradients(mlp: &ReluMlp<'_>, features: ArrayView2<'_, f32>) -> (Vec<f32>, Array2<f32>) {
+    let plan = Plan::new(mlp, features.ncols());
+    let none = features.slice(s![0..0, ..]);
+    let (out, workspaces) = run_parts(gemm::kernel(), &plan, mlp, none, features, None::<&NoLoss>);
+    recycle(workspaces);
+    (out.d_eikonal, out.grad_eikonal)
+}
+
+/// The cotangent type of a pass without a loss (never called).
+struct NoLoss;
+
+impl RowCotangents for NoLoss {
+    fn surface(&self, _: Range<usize>, _: &[f32], _: &mut [f32]) {
+        unreachable!("no loss")
+    }
+    fn eikonal(&self, _: Range<usize>, _: &[f32], _: ArrayView2<'_, f32>, _: &mut [f32], _: ArrayViewMut2<'_, f32>) {
+        unreachable!("no loss")
+    }
+}
+
+/// Runs every part (the backward terms too when there is a loss); returns the outputs and the
+/// parts' workspaces with their gradient partials.
+fn run_parts<C: RowCotangents>(
+    kernel: Kernel,
+    plan: &Plan,
+    mlp: &ReluMlp<'_>,
+    surface: ArrayView2<'_, f32>,
+    eikonal: ArrayView2<'_, f32>,
+    cot: Option<&C>,
+) -> (StepOutput, Vec<Workspace>) {
+    let f = plan.features;
     assert_eq!(eikonal.ncols(), f, "surface and eikonal rows differ in width");
-    let plan = Plan::new(mlp, f);
     let (ns, ne) = (surface.nrows(), eikonal.nrows());
-    let wts = Weights::new(kernel, &plan, mlp);
+    let wts = Weights::new(kernel, plan, mlp);
     let ranges = partition(ns, ne);
-    let mut parts: Vec<Part> = {
+    let mut workspaces: Vec<Workspace> = {
         let mut pool = lock(&POOL);
         ranges.iter().map(|_| pool.pop().unwrap_or_default()).collect()
     };
-    for (p, (rs, re)) in parts.iter_mut().zip(&ranges) {
-        p.prepare(&plan, rs.clone(), re.clone());
-    }
+    workspaces.iter_mut().for_each(|ws| ws.prepare(plan));
     let mut d_surface = vec![0.0; ns];
     let mut d_eikonal = vec![0.0; ne];
     let mut grad_eikonal = Array2::zeros((ne, f));
@@ -249,65 +318,24 @@ pub fn step_forward_with(
         let ds = split_slice(&mut d_surface, ranges.iter().map(|r| r.0.len()));
         let de = split_slice(&mut d_eikonal, ranges.iter().map(|r| r.1.len()));
         let ge = split_rows(grad_eikonal.view_mut(), ranges.iter().map(|r| r.1.len()));
-        let jobs: Vec<_> = parts.iter_mut().zip(ds).zip(de).zip(ge).collect();
-        run(jobs, |(((part, ds), de), ge)| {
-            let xs = surface.slice(s![part.surface.clone(), ..]);
-            let xe = eikonal.slice(s![part.eikonal.clone(), ..]);
-            forward_part(kernel, &plan, mlp, &wts, part, xs, xe, ds, de, ge);
+        let jobs: Vec<_> = workspaces.iter_mut().zip(&ranges).zip(ds).zip(de).zip(ge).collect();
+        run(jobs, |((((ws, (rs, re)), ds), de), ge)| {
+            let xs = surface.slice(s![rs.clone(), ..]);
+            let xe = eikonal.slice(s![re.clone(), ..]);
+            let io = PartIo { xs, xe, first_surface: rs.start, first_eikonal: re.start, ds, de, ge };
+            run_part(kernel, plan, mlp, &wts, ws, io, cot);
         });
     }
-    StepForward { d_surface, d_eikonal, grad_eikonal, saved: Saved { plan, kernel, wts, parts } }
+    (StepOutput { d_surface, d_eikonal, grad_eikonal }, workspaces)
 }
 
-/// Given cotangents `dL/dd_surface` (`N_s`), `dL/dd_eikonal` (`N_e`) and `dL/d(grad_eikonal)`
-/// (`N_e x F`), writes `dL/dW_l` and `dL/db_l` into `grads` (order w0, b0, w1, b1, ...; shapes
-/// of the weights, biases `1 x out`), overwriting. Equals what the generic tape gives for the
-/// same loss (reverse-over-reverse) up to f32 summation order.
-///
-/// # Panics
-/// If `mlp` is not shaped as in the forward pass, or a cotangent or gradient is misshapen.
-/// (`mlp` must be the network `fwd` came from; the backward pass reuses the weights the
-/// forward pass packed.)
-pub fn step_backward(
-    mlp: &ReluMlp<'_>,
-    fwd: &StepForward,
-    cot_d_surface: &[f32],
-    cot_d_eikonal: &[f32],
-    cot_grad_eikonal: ArrayView2<'_, f32>,
-    grads: &mut [Array2<f32>],
-) {
-    let saved = &fwd.saved;
-    let plan = &saved.plan;
-    assert_eq!(&Plan::new(mlp, plan.features), plan, "network differs from the forward pass");
-    assert_eq!(cot_d_surface.len(), fwd.d_surface.len(), "cotangent of d_surface");
-    assert_eq!(cot_d_eikonal.len(), fwd.d_eikonal.len(), "cotangent of d_eikonal");
-    assert_eq!(cot_grad_eikonal.dim(), fwd.grad_eikonal.dim(), "cotangent of grad_eikonal");
-    let nl = plan.layers();
-    assert_eq!(grads.len(), 2 * nl, "one weight and one bias gradient per layer");
-    for l in 0..nl {
-        assert_eq!(grads[2 * l].dim(), (plan.ins[l], plan.outs[l]), "layer {l}: weight gradient shape");
-        assert_eq!(grads[2 * l + 1].dim(), (1, plan.outs[l]), "layer {l}: bias gradient shape");
-    }
-    let (kernel, wts) = (saved.kernel, &saved.wts);
-    run(saved.parts.iter().collect(), |part| {
-        let mut sc = lock(&part.scratch);
-        sc.prepare(plan);
-        let cs = &cot_d_surface[part.surface.clone()];
-        let ce = &cot_d_eikonal[part.eikonal.clone()];
-        let cg = cot_grad_eikonal.slice(s![part.eikonal.clone(), ..]);
-        backward_part(kernel, plan, wts, part, &mut sc, cs, ce, cg);
-        sc.finish();
-    });
-    let partials: Vec<MutexGuard<'_, Scratch>> = saved.parts.iter().map(|p| lock(&p.scratch)).collect();
-    grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
-        let [gw, gb] = pair else { unreachable!("chunks of two") };
-        gw.fill(0.0);
-        gb.fill(0.0);
-        for sc in &partials {
-            gw.iter_mut().zip(&sc.gw[l]).for_each(|(g, &p)| *g += p);
-            gb.iter_mut().zip(&sc.gb[l]).for_each(|(g, &p)| *g += p);
+fn recycle(workspaces: Vec<Workspace>) {
+    let mut pool = lock(&POOL);
+    for ws in workspaces {
+        if pool.len() < POOL_MAX {
+            pool.push(ws);
         }
-    });
+    }
 }
 
 /// Surface and eikonal row ranges of each part: both sets split evenly, so every part does
@@ -357,59 +385,87 @@ fn chunks(n: usize) -> impl Iterator<Item = Range<usize>> {
     (0..n).step_by(TRAIN_CHUNK_ROWS).map(move |a| a..(a + TRAIN_CHUNK_ROWS).min(n))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn forward_part(
+/// A part's rows and where its outputs go.
+struct PartIo<'a> {
+    xs: ArrayView2<'a, f32>,
+    xe: ArrayView2<'a, f32>,
+    /// Index of `xs`'s first row in the step's surface set.
+    first_surface: usize,
+    /// Index of `xe`'s first row in the step's eikonal set.
+    first_eikonal: usize,
+    ds: &'a mut [f32],
+    de: &'a mut [f32],
+    ge: ArrayViewMut2<'a, f32>,
+}
+
+/// The part's rows, chunk by chunk, through the forward pass and, given a loss, the backward.
+fn run_part<C: RowCotangents>(
     kernel: Kernel,
     plan: &Plan,
     mlp: &ReluMlp<'_>,
     wts: &Weights,
-    part: &mut Part,
-    xs: ArrayView2<'_, f32>,
-    xe: ArrayView2<'_, f32>,
-    ds: &mut [f32],
-    de: &mut [f32],
-    mut ge: ArrayViewMut2<'_, f32>,
+    ws: &mut Workspace,
+    io: PartIo<'_>,
+    cot: Option<&C>,
 ) {
-    let (ns, ne, f) = (xs.nrows(), xe.nrows(), plan.features);
-    copy(view_mut(&mut part.x, f, 0..ns, f), xs);
-    copy(view_mut(&mut part.x, f, ns..ns + ne, f), xe);
-    for c in chunks(ns) {
-        forward_rows(kernel, plan, mlp, wts, &part.x, &mut part.h, c.clone(), &mut ds[c]);
+    let PartIo { xs, xe, first_surface, first_eikonal, ds, de, mut ge } = io;
+    let Workspace { acts, sc } = ws;
+    let f = plan.features;
+    for c in chunks(xs.nrows()) {
+        let n = c.len();
+        copy(view_mut(&mut acts.x, f, 0..n, f), xs.slice(s![c.clone(), ..]));
+        forward_rows(kernel, plan, mlp, wts, acts, n, &mut ds[c.clone()]);
+        if let Some(cot) = cot {
+            let s = &mut sc.s[..n];
+            s.fill(0.0);
+            cot.surface(first_surface + c.start..first_surface + c.end, &ds[c], s);
+            surface_rows(kernel, plan, wts, acts, sc, n);
+        }
     }
-    for c in chunks(ne) {
-        let rows = ns + c.start..ns + c.end;
-        forward_rows(kernel, plan, mlp, wts, &part.x, &mut part.h, rows.clone(), &mut de[c.clone()]);
-        input_grad_rows(kernel, plan, wts, &part.h, &mut part.u, rows, c.clone(), ge.slice_mut(s![c, ..]));
+    for c in chunks(xe.nrows()) {
+        let n = c.len();
+        copy(view_mut(&mut acts.x, f, 0..n, f), xe.slice(s![c.clone(), ..]));
+        forward_rows(kernel, plan, mlp, wts, acts, n, &mut de[c.clone()]);
+        input_grad_rows(kernel, plan, wts, acts, n, ge.slice_mut(s![c.clone(), ..]));
+        if let Some(cot) = cot {
+            let s = &mut sc.s[..n];
+            s.fill(0.0);
+            let mut cg = view_mut(&mut sc.cg, f, 0..n, f);
+            cg.fill(0.0);
+            let rows = first_eikonal + c.start..first_eikonal + c.end;
+            cot.eikonal(rows, &de[c.clone()], ge.slice(s![c, ..]), s, cg);
+            eikonal_rows(kernel, plan, wts, acts, sc, n);
+        }
+    }
+    if cot.is_some() {
+        sc.finish();
     }
 }
 
-/// `rows` through every layer: hidden outputs into `h`, distances into `d`.
+/// The chunk's first `n` rows through every layer: hidden outputs into `acts.h`, distances
+/// into `d`.
 #[allow(clippy::too_many_arguments)]
 fn forward_rows(
     kernel: Kernel,
     plan: &Plan,
     mlp: &ReluMlp<'_>,
     wts: &Weights,
-    x: &[f32],
-    h: &mut [Vec<f32>],
-    rows: Range<usize>,
+    acts: &mut Acts,
+    n: usize,
     d: &mut [f32],
 ) {
     let (nl, f) = (plan.layers(), plan.features);
+    let Acts { x, h, .. } = acts;
     for (l, &(_, b)) in mlp.layers.iter().enumerate() {
         let (done, rest) = h.split_at_mut(l);
-        let a = if l == 0 {
-            view(x, f, rows.clone(), f)
-        } else {
-            view(&done[l - 1], plan.ins[l], rows.clone(), plan.ins[l])
-        };
+        let a = if l == 0 { view(x, f, 0..n, f) } else { view(&done[l - 1], plan.ins[l], 0..n, plan.ins[l]) };
         if l + 1 < nl {
             let (out, st) = (&mut rest[0], plan.stride(l));
             let epi = Epilogue { bias: Some(b), relu: true, ..Epilogue::default() };
-            times(kernel, a, &wts.w[l], view_mut(out, st, rows.clone(), plan.outs[l]), epi);
+            times(kernel, a, &wts.w[l], view_mut(out, st, 0..n, plan.outs[l]), epi);
             if plan.skip[l + 1] {
-                let dst = view_mut(out, st, rows.clone(), st);
-                copy(dst.slice_move(s![.., plan.outs[l]..]), view(x, f, rows.clone(), f));
+                let dst = view_mut(out, st, 0..n, st);
+                copy(dst.slice_move(s![.., plan.outs[l]..]), view(x, f, 0..n, f));
             }
         } else {
             matvec(d, a, &wts.last, b[0]);
@@ -417,17 +473,14 @@ fn forward_rows(
     }
 }
 
-/// `u_l` of every hidden layer for eikonal `urows` (whose outputs are `hrows` of `h`), and
-/// `dd/dE` into `ge`.
-#[allow(clippy::too_many_arguments)]
+/// `u_l` of every hidden layer for the chunk's first `n` rows (into `acts.u`), and `dd/dE`
+/// into `ge`.
 fn input_grad_rows(
     kernel: Kernel,
     plan: &Plan,
     wts: &Weights,
-    h: &[Vec<f32>],
-    u: &mut [Vec<f32>],
-    hrows: Range<usize>,
-    urows: Range<usize>,
+    acts: &mut Acts,
+    n: usize,
     mut ge: ArrayViewMut2<'_, f32>,
 ) {
     let nl = plan.layers();
@@ -436,10 +489,11 @@ fn input_grad_rows(
         ge.rows_mut().into_iter().for_each(|mut r| r.assign(&ArrayView1::from(&wl[..])));
         return;
     }
+    let Acts { h, u, .. } = acts;
     let top = nl - 2;
     let ht = plan.outs[top];
-    let m = view(&h[top], plan.stride(top), hrows.clone(), ht);
-    outer_masked(view_mut(&mut u[top], ht, urows.clone(), ht), None, &wl[..ht], m);
+    let m = view(&h[top], plan.stride(top), 0..n, ht);
+    outer_masked(view_mut(&mut u[top], ht, 0..n, ht), None, &wl[..ht], m);
     if plan.skip[nl - 1] {
         ge.rows_mut().into_iter().for_each(|mut r| r.assign(&ArrayView1::from(&wl[ht..])));
     } else {
@@ -448,70 +502,42 @@ fn input_grad_rows(
     let add = Epilogue { accumulate: true, ..Epilogue::default() };
     for l in (0..nl - 1).rev() {
         let (lower, upper) = u.split_at_mut(l);
-        let ul = view(&upper[0], plan.outs[l], urows.clone(), plan.outs[l]);
+        let ul = view(&upper[0], plan.outs[l], 0..n, plan.outs[l]);
         if let Some(feat) = &wts.feat[l] {
             times(kernel, ul, feat, ge.view_mut(), add);
         }
         if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
-            let m = view(&h[l - 1], plan.stride(l - 1), hrows.clone(), hp);
+            let m = view(&h[l - 1], plan.stride(l - 1), 0..n, hp);
             let epi = Epilogue { mask: Some(m), ..Epilogue::default() };
-            times(kernel, ul, back, view_mut(&mut lower[l - 1], hp, urows.clone(), hp), epi);
+            times(kernel, ul, back, view_mut(&mut lower[l - 1], hp, 0..n, hp), epi);
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn backward_part(
-    kernel: Kernel,
-    plan: &Plan,
-    wts: &Weights,
-    part: &Part,
-    sc: &mut Scratch,
-    cs: &[f32],
-    ce: &[f32],
-    cg: ArrayView2<'_, f32>,
-) {
-    let ns = part.surface.len();
-    for c in chunks(ns) {
-        surface_rows(kernel, plan, wts, part, sc, c.clone(), &cs[c]);
-    }
-    for c in chunks(part.eikonal.len()) {
-        let rows = ns + c.start..ns + c.end;
-        eikonal_rows(kernel, plan, wts, part, sc, rows, c.clone(), &ce[c.clone()], cg.slice(s![c, ..]));
-    }
-}
-
-/// Ordinary backward pass of surface `rows` with per-row cotangents `s` of `d`.
-fn surface_rows(
-    kernel: Kernel,
-    plan: &Plan,
-    wts: &Weights,
-    part: &Part,
-    sc: &mut Scratch,
-    rows: Range<usize>,
-    s: &[f32],
-) {
-    let Scratch { ping, pong, gw, gb, fresh } = sc;
-    let (nl, n) = (plan.layers(), rows.len());
+/// Ordinary backward pass of the chunk's first `n` (surface) rows, cotangents `sc.s`.
+fn surface_rows(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mut Scratch, n: usize) {
+    let Scratch { ping, pong, s, gw, gb, fresh, .. } = sc;
+    let s = &s[..n];
+    let nl = plan.layers();
     let top = nl - 1;
-    weighted_colsum(&mut gw[top], part.input(plan, top, rows.clone()), Some(s));
+    weighted_colsum(&mut gw[top], acts.input(plan, top, n), Some(s));
     gb[top][0] += s.iter().sum::<f32>();
     if nl == 1 {
         return;
     }
     let ht = plan.outs[nl - 2];
-    let m = view(&part.h[nl - 2], plan.stride(nl - 2), rows.clone(), ht);
+    let m = view(&acts.h[nl - 2], plan.stride(nl - 2), 0..n, ht);
     outer_masked(view_mut(ping, ht, 0..n, ht), Some(s), &wts.last[..ht], m);
     for l in (0..nl - 1).rev() {
         let (o, i) = (plan.outs[l], plan.ins[l]);
         let delta = view(ping, o, 0..n, o);
-        at_b(kernel, part.input(plan, l, rows.clone()), delta, view_mut(&mut gw[l], o, 0..i, o), !fresh[l]);
+        at_b(kernel, acts.input(plan, l, n), delta, view_mut(&mut gw[l], o, 0..i, o), !fresh[l]);
         fresh[l] = false;
         weighted_colsum(&mut gb[l], delta, None);
         if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
-            let m = view(&part.h[l - 1], plan.stride(l - 1), rows.clone(), hp);
+            let m = view(&acts.h[l - 1], plan.stride(l - 1), 0..n, hp);
             let epi = Epilogue { mask: Some(m), ..Epilogue::default() };
             times(kernel, delta, back, view_mut(pong, hp, 0..n, hp), epi);
             std::mem::swap(ping, pong);
@@ -519,39 +545,28 @@ fn surface_rows(
     }
 }
 
-/// Both backward terms of eikonal rows (`hrows` of the saved outputs, `urows` of `u`): `C`
-/// carried forward through the masked layers, and `dW_l += (s x_l + G_l)^T u_l`.
-#[allow(clippy::too_many_arguments)]
-fn eikonal_rows(
-    kernel: Kernel,
-    plan: &Plan,
-    wts: &Weights,
-    part: &Part,
-    sc: &mut Scratch,
-    hrows: Range<usize>,
-    urows: Range<usize>,
-    s: &[f32],
-    cg: ArrayView2<'_, f32>,
-) {
-    let Scratch { ping, pong, gw, gb, fresh } = sc;
-    let (nl, n, f) = (plan.layers(), urows.len(), plan.features);
+/// Both backward terms of the chunk's first `n` (eikonal) rows, cotangents `sc.s` and
+/// `sc.cg`: `C` carried forward through the masked layers, and `dW_l += (s x_l + G_l)^T u_l`.
+fn eikonal_rows(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mut Scratch, n: usize) {
+    let Scratch { ping, pong, s, cg, gw, gb, fresh } = sc;
+    let (nl, f) = (plan.layers(), plan.features);
+    let (s, cg) = (&s[..n], view(cg, f, 0..n, f));
     copy(view_mut(ping, f, 0..n, f), cg);
     for l in 0..nl {
         let gin = plan.ins[l];
         if l + 1 < nl {
             let (o, st) = (plan.outs[l], plan.stride(l));
-            let epi = Epilogue { mask: Some(view(&part.h[l], st, hrows.clone(), o)), ..Epilogue::default() };
+            let epi = Epilogue { mask: Some(view(&acts.h[l], st, 0..n, o)), ..Epilogue::default() };
             times(kernel, view(ping, gin, 0..n, gin), &wts.w[l], view_mut(pong, st, 0..n, o), epi);
             if plan.skip[l + 1] {
                 copy(view_mut(pong, st, 0..n, st).slice_move(s![.., o..]), cg);
             }
         }
-        let a = part.input(plan, l, hrows.clone());
-        add_scaled_rows(view_mut(ping, gin, 0..n, gin), s, a);
+        add_scaled_rows(view_mut(ping, gin, 0..n, gin), s, acts.input(plan, l, n));
         let p = view(ping, gin, 0..n, gin);
         if l + 1 < nl {
             let o = plan.outs[l];
-            let ul = view(&part.u[l], o, urows.clone(), o);
+            let ul = view(&acts.u[l], o, 0..n, o);
             at_b(kernel, p, ul, view_mut(&mut gw[l], o, 0..gin, o), !fresh[l]);
             fresh[l] = false;
             weighted_colsum(&mut gb[l], ul, Some(s));

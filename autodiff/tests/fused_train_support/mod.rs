@@ -7,9 +7,11 @@
 //! the pre-activations, and with them the ReLU masks, are bitwise equal on both paths. Only
 //! the backward sums differ in order.
 
-use ndarray::{Array2, ArrayView2};
-use nsr_autodiff::fused::{ReluMlp, step_backward, step_forward};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, s};
+use nsr_autodiff::fused::{ReluMlp, RowCotangents, StepOutput, gradients, step};
 use nsr_autodiff::{Tape, Var, concat, grad};
+use std::ops::Range;
+use std::sync::Mutex;
 
 /// Deterministic data (xorshift), so failures reproduce.
 pub struct Rng(u64);
@@ -107,6 +109,56 @@ fn cotangents(loss: &Loss, ds: &[f32], de: &[f32], g: ArrayView2<'_, f32>) -> (V
     (cs.value().iter().copied().collect(), ce.value().iter().copied().collect(), cg.value().clone())
 }
 
+/// One request the step made: eikonal or not, the rows, and the values it passed (`d`, and
+/// `dd/dE` for eikonal rows).
+type Asked = (bool, Range<usize>, Vec<f32>, Array2<f32>);
+
+/// Cotangents fixed in advance, handed out by row; records what the step asked with.
+struct Fixed<'a> {
+    cs: &'a [f32],
+    ce: &'a [f32],
+    cg: &'a Array2<f32>,
+    asked: Mutex<Vec<Asked>>,
+}
+
+impl RowCotangents for Fixed<'_> {
+    fn surface(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+        self.asked.lock().unwrap().push((false, rows.clone(), d.to_vec(), Array2::zeros((0, 0))));
+        cot_d.copy_from_slice(&self.cs[rows]);
+    }
+
+    fn eikonal(
+        &self,
+        rows: Range<usize>,
+        d: &[f32],
+        grad: ArrayView2<'_, f32>,
+        cot_d: &mut [f32],
+        mut cot_grad: ArrayViewMut2<'_, f32>,
+    ) {
+        self.asked.lock().unwrap().push((true, rows.clone(), d.to_vec(), grad.to_owned()));
+        cot_d.copy_from_slice(&self.ce[rows.clone()]);
+        cot_grad.assign(&self.cg.slice(s![rows, ..]));
+    }
+}
+
+/// Every row was asked for exactly once, with the values the step returned (bit for bit).
+fn check_asked(asked: &mut [Asked], fwd: &StepOutput) {
+    asked.sort_by_key(|(e, r, ..)| (*e, r.start));
+    let (mut next_s, mut next_e) = (0, 0);
+    for (eikonal, rows, d, g) in asked.iter() {
+        let next = if *eikonal { &mut next_e } else { &mut next_s };
+        assert_eq!(rows.start, *next, "rows asked twice or skipped");
+        *next = rows.end;
+        if *eikonal {
+            assert_eq!(&d[..], &fwd.d_eikonal[rows.clone()], "eikonal rows {rows:?}: d differs");
+            assert_eq!(g, &fwd.grad_eikonal.slice(s![rows.clone(), ..]), "eikonal rows {rows:?}: dd/dE differs");
+        } else {
+            assert_eq!(&d[..], &fwd.d_surface[rows.clone()], "surface rows {rows:?}: d differs");
+        }
+    }
+    assert_eq!((next_s, next_e), (fwd.d_surface.len(), fwd.d_eikonal.len()), "not every row was asked for");
+}
+
 /// `max |a - b| / max |b|` (norm-wise relative error; 0 for empty arrays).
 fn rel(a: impl IntoIterator<Item = f32>, b: impl IntoIterator<Item = f32> + Clone) -> f32 {
     if b.clone().into_iter().next().is_none() {
@@ -131,11 +183,19 @@ pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f3
     let l = loss(&ds, &de, &g);
     let want = grad(&[&l], &params.iter().collect::<Vec<_>>(), false).unwrap();
 
+    // The fused step asks for cotangents chunk by chunk; these come from the tape loss at the
+    // tape's values (every loss here is a mean of per-row terms, so a row's cotangent depends
+    // on its own values only; the fused values differ from them by rounding, checked below).
+    let (cs, ce, cg) =
+        cotangents(loss, ds.value().as_slice().unwrap(), de.value().as_slice().unwrap(), g.value().view());
     let mlp = net.mlp();
-    let fwd = step_forward(&mlp, xs.view(), xe.view());
-    let (cs, ce, cg) = cotangents(loss, &fwd.d_surface, &fwd.d_eikonal, fwd.grad_eikonal.view());
+    let cot = Fixed { cs: &cs, ce: &ce, cg: &cg, asked: Mutex::new(Vec::new()) };
     let mut got: Vec<Array2<f32>> = want.iter().map(|w| Array2::from_elem(w.shape(), f32::NAN)).collect();
-    step_backward(&mlp, &fwd, &cs, &ce, cg.view(), &mut got);
+    let fwd = step(&mlp, xs.view(), xe.view(), &cot, &mut got);
+    check_asked(&mut cot.asked.lock().unwrap(), &fwd);
+    let (d_only, g_only) = gradients(&mlp, xe.view());
+    assert_eq!(d_only, fwd.d_eikonal, "gradients() differs from the step's first half");
+    assert_eq!(g_only, fwd.grad_eikonal, "gradients() differs from the step's first half");
 
     let worst = rel(fwd.d_surface.iter().copied(), ds.value().iter().copied())
         .max(rel(fwd.d_eikonal.iter().copied(), de.value().iter().copied()))

@@ -1,7 +1,7 @@
 //! A trained distance network as an [`Sdf`], so the sphere tracer and marching cubes take it like any analytic
 //! field. Evaluation runs without a tape, in the batches the caller hands over: ReLU networks take the fused
 //! paths of [`nsr_autodiff::fused`] (distances by a [`DenseStack`] packed once, gradients by
-//! [`fused::step_forward`] pulled back through the encoding), other activations the tape in bounded chunks.
+//! [`fused::gradients`] pulled back through the encoding), other activations the tape in bounded chunks.
 
 use super::{Activation, GridSettings, NetworkConfig, OccupancyGrid, SdfNetwork, SkippingSdf, forward_var};
 use nsr_autodiff::fused::{self, Dense, DenseStack, ReluMlp};
@@ -17,8 +17,8 @@ const TAPE_CHUNK: usize = 4096;
 /// offset from the grid's cell centres (whose secants the grid measures itself).
 const SLOPE_SAMPLES_PER_AXIS: usize = 16;
 
-/// Points per fused gradient call: [`fused::step_forward`] keeps every layer's activations of its rows, so chunks
-/// bound that memory (~4 MiB per 1024 rows of 6 x 128) while staying large enough to keep both cores busy.
+/// Points per fused gradient call: chunks bound the encoded features' memory (27 floats per point) while staying
+/// large enough to keep both cores busy.
 const GRADIENT_CHUNK: usize = 4096;
 
 thread_local! {
@@ -121,13 +121,12 @@ impl NeuralSdf {
         let h = self.config.encoding();
         let mlp = self.relu_mlp();
         let mut out = Array2::zeros((x.nrows(), 3));
-        let none = Array2::zeros((0, h.width()));
         for start in (0..x.nrows()).step_by(GRADIENT_CHUNK) {
             let end = (start + GRADIENT_CHUNK).min(x.nrows());
             let xs = x.slice(nsr_autodiff::ndarray::s![start..end, ..]);
             let e = h.encode(xs);
-            let fwd = fused::step_forward(&mlp, none.view(), e.view());
-            let g = h.pullback_encoded(e.view(), fwd.grad_eikonal.view());
+            let (_, grad) = fused::gradients(&mlp, e.view());
+            let g = h.pullback_encoded(e.view(), grad.view());
             out.slice_mut(nsr_autodiff::ndarray::s![start..end, ..]).assign(&g);
         }
         out

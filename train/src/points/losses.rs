@@ -65,6 +65,27 @@ pub fn losses_var(
     (total, terms)
 }
 
+/// One random point's inter term `exp(-100 |d|)` and its derivative in `d`.
+pub fn inter_term(d: f32) -> (f32, f32) {
+    let e = (-INTER_SHARPNESS * d.abs()).exp();
+    (e, -INTER_SHARPNESS * sign(d) * e)
+}
+
+/// One random point's eikonal term `| |g| - 1 |` and its gradient in `g` (0 at `g = 0`, where the norm has none).
+pub fn eikonal_term(g: [f32; 3]) -> (f32, [f32; 3]) {
+    let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    let k = if len > 0.0 { sign(len - 1.0) / len } else { 0.0 };
+    ((len - 1.0).abs(), g.map(|v| k * v))
+}
+
+/// One cloud point's normal term `|g - n|` and its gradient in `g` (0 where `g = n`).
+pub fn normal_term(g: [f32; 3], n: [f32; 3]) -> (f32, [f32; 3]) {
+    let diff = [g[0] - n[0], g[1] - n[1], g[2] - n[2]];
+    let len = (diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2]).sqrt();
+    let k = if len > 0.0 { 1.0 / len } else { 0.0 };
+    (len, diff.map(|v| k * v))
+}
+
 /// `d/dx |x|` with the subgradient 0 at 0 (what the tape's `abs` uses).
 pub fn sign(x: f32) -> f32 {
     if x > 0.0 {

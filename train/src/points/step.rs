@@ -5,11 +5,12 @@
 //!
 //! Both leave the gradients in the parameters' `grad` and return the loss terms; the caller steps the optimiser.
 
-use super::losses::{INTER_SHARPNESS, LossWeights, Losses, losses_var, sign};
-use crate::model::{Activation, SdfNetwork, forward_var};
-use nsr_autodiff::fused::{ReluMlp, step_backward, step_forward};
-use nsr_autodiff::ndarray::{Array2, ArrayView2, Axis, concatenate};
+use super::losses::{LossWeights, Losses, eikonal_term, inter_term, losses_var, normal_term, sign};
+use crate::model::{Activation, Harmonic, SdfNetwork, forward_var};
+use nsr_autodiff::fused::{ReluMlp, RowCotangents, step};
+use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, concatenate, s};
 use nsr_autodiff::{Tape, grad};
+use std::ops::Range;
 
 /// One batch: cloud points (with normals when the normal term is on) and random points in the bounds.
 pub struct Batch<'a> {
@@ -58,80 +59,109 @@ pub fn tape_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights)
 pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights) -> Losses {
     assert!(fused_applies(net), "the fused step trains ReLU networks");
     let enc = net.config.encoding();
-    let use_normals = weights.normal > 0.0 && batch.normals.is_some();
+    let normals = batch.normals.filter(|_| weights.normal > 0.0);
     let (n_s, n_r) = (batch.surface.nrows(), batch.random.nrows());
     // Cloud points need an input gradient only for the normal term; then they join the random points' pass.
-    let (plain, with_grad) = if use_normals {
-        (
-            batch.surface.slice_move(nsr_autodiff::ndarray::s![0..0, ..]),
+    let (plain, with_grad) = match normals {
+        Some(_) => (
+            batch.surface.slice_move(s![0..0, ..]),
             concatenate(Axis(0), &[batch.surface, batch.random]).expect("both N x 3"),
-        )
-    } else {
-        (batch.surface, batch.random.to_owned())
+        ),
+        None => (batch.surface, batch.random.to_owned()),
     };
     let e_plain = enc.encode(plain);
     let e_grad = enc.encode(with_grad.view());
     let mut grads: Vec<Array2<f32>> = net.params.iter().map(|p| Array2::zeros(p.value().dim())).collect();
-    let mut terms = Losses::default();
-    {
-        let mlp = relu_mlp(net);
-        let fwd = step_forward(&mlp, e_plain.view(), e_grad.view());
-        let g = enc.pullback_encoded(e_grad.view(), fwd.grad_eikonal.view());
-        let offset = if use_normals { n_s } else { 0 };
-
-        // Surface term: d/dd mean |d| = sign(d) / N.
-        let surface_d: &[f32] = if use_normals { &fwd.d_eikonal[..n_s] } else { &fwd.d_surface };
-        terms.surface = surface_d.iter().map(|d| d.abs()).sum::<f32>() / n_s as f32;
-        let cot_surface: Vec<f32> = surface_d.iter().map(|&d| sign(d) / n_s as f32).collect();
-
-        let mut cot_d = vec![0.0f32; with_grad.nrows()];
-        let mut cot_g = Array2::<f32>::zeros((with_grad.nrows(), 3));
-        let (mut inter, mut eikonal, mut normal) = (0.0f64, 0.0f64, 0.0f64);
-        for i in 0..n_r {
-            let r = offset + i;
-            let d = fwd.d_eikonal[r];
-            let e = (-INTER_SHARPNESS * d.abs()).exp();
-            inter += e as f64;
-            cot_d[r] = weights.inter * -INTER_SHARPNESS * sign(d) * e / n_r as f32;
-            let gi = [g[[r, 0]], g[[r, 1]], g[[r, 2]]];
-            let len = (gi[0] * gi[0] + gi[1] * gi[1] + gi[2] * gi[2]).sqrt();
-            eikonal += (len - 1.0).abs() as f64;
-            if len > 0.0 {
-                let s = weights.eikonal * sign(len - 1.0) / (len * n_r as f32);
-                for j in 0..3 {
-                    cot_g[[r, j]] = s * gi[j];
-                }
-            }
-        }
-        if use_normals {
-            let nrm = batch.normals.expect("checked above");
-            for i in 0..n_s {
-                cot_d[i] = cot_surface[i];
-                let diff = [g[[i, 0]] - nrm[[i, 0]], g[[i, 1]] - nrm[[i, 1]], g[[i, 2]] - nrm[[i, 2]]];
-                let len = (diff[0] * diff[0] + diff[1] * diff[1] + diff[2] * diff[2]).sqrt();
-                normal += len as f64;
-                if len > 0.0 {
-                    for j in 0..3 {
-                        cot_g[[i, j]] = weights.normal * diff[j] / (len * n_s as f32);
-                    }
-                }
-            }
-        }
-        terms.inter = (inter / n_r as f64) as f32;
-        terms.eikonal = (eikonal / n_r as f64) as f32;
-        terms.normal = if use_normals { (normal / n_s as f64) as f32 } else { 0.0 };
-        terms.total = terms.surface
-            + weights.inter * terms.inter
-            + weights.eikonal * terms.eikonal
-            + weights.normal * terms.normal;
-        let cot_e = enc.pushforward_encoded(e_grad.view(), cot_g.view());
-        let cot_plain = if use_normals { Vec::new() } else { cot_surface };
-        step_backward(&mlp, &fwd, &cot_plain, &cot_d, cot_e.view(), &mut grads);
-    }
+    let cot = PointsCotangents {
+        enc: &enc,
+        features: e_grad.view(),
+        weights,
+        n_s: n_s as f32,
+        n_r: n_r as f32,
+        normals: normals.map(|n| (n.reborrow(), weights.normal)),
+    };
+    let out = step(&relu_mlp(net), e_plain.view(), e_grad.view(), &cot, &mut grads);
     for (p, g) in net.params.iter_mut().zip(grads) {
         *p.grad_mut() = g;
     }
+
+    // The loss values, from the distances and gradients the step computed.
+    let g = enc.pullback_encoded(e_grad.view(), out.grad_eikonal.view());
+    let cloud_rows = if normals.is_some() { n_s } else { 0 };
+    let surface_d: &[f32] = if normals.is_some() { &out.d_eikonal[..n_s] } else { &out.d_surface };
+    let mean = |sum: f64, n: usize| (sum / n as f64) as f32;
+    let mut terms = Losses {
+        surface: mean(surface_d.iter().map(|d| f64::from(d.abs())).sum(), n_s),
+        inter: mean(out.d_eikonal[cloud_rows..].iter().map(|&d| f64::from(inter_term(d).0)).sum(), n_r),
+        eikonal: mean(g.outer_iter().skip(cloud_rows).map(|r| f64::from(eikonal_term(row3(r)).0)).sum(), n_r),
+        normal: match normals {
+            Some(n) => {
+                let sum = g.outer_iter().zip(n.outer_iter()).map(|(g, n)| f64::from(normal_term(row3(g), row3(n)).0));
+                mean(sum.sum(), n_s)
+            }
+            None => 0.0,
+        },
+        total: 0.0,
+    };
+    terms.total =
+        terms.surface + weights.inter * terms.inter + weights.eikonal * terms.eikonal + weights.normal * terms.normal;
     terms
+}
+
+/// The SPEC losses' cotangents row by row, as the fused step asks for them.
+struct PointsCotangents<'a> {
+    enc: &'a Harmonic,
+    /// Encoded rows of the gradient pass: the cloud first when the normal term is on, then the random points.
+    features: ArrayView2<'a, f32>,
+    weights: &'a LossWeights,
+    n_s: f32,
+    n_r: f32,
+    /// The cloud's normals and the normal term's weight, when it is on.
+    normals: Option<(ArrayView2<'a, f32>, f32)>,
+}
+
+impl RowCotangents for PointsCotangents<'_> {
+    fn surface(&self, _rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+        // d/dd mean |d| = sign(d) / N.
+        for (c, &d) in cot_d.iter_mut().zip(d) {
+            *c = sign(d) / self.n_s;
+        }
+    }
+
+    fn eikonal(
+        &self,
+        rows: Range<usize>,
+        d: &[f32],
+        grad: ArrayView2<'_, f32>,
+        cot_d: &mut [f32],
+        mut cot_grad: ArrayViewMut2<'_, f32>,
+    ) {
+        let e = self.features.slice(s![rows.clone(), ..]);
+        let g = self.enc.pullback_encoded(e, grad);
+        let mut cot_g = Array2::<f32>::zeros((rows.len(), 3));
+        let cloud_rows = self.normals.map_or(0, |(n, _)| n.nrows());
+        for (i, r) in rows.enumerate() {
+            let (cot, scale) = match self.normals {
+                Some((n, w)) if r < cloud_rows => {
+                    cot_d[i] = sign(d[i]) / self.n_s;
+                    (normal_term(row3(g.row(i)), row3(n.row(r))).1, w / self.n_s)
+                }
+                _ => {
+                    cot_d[i] = self.weights.inter * inter_term(d[i]).1 / self.n_r;
+                    (eikonal_term(row3(g.row(i))).1, self.weights.eikonal / self.n_r)
+                }
+            };
+            for j in 0..3 {
+                cot_g[[i, j]] = scale * cot[j];
+            }
+        }
+        cot_grad.assign(&self.enc.pushforward_encoded(e, cot_g.view()));
+    }
+}
+
+/// A row of three as an array.
+fn row3(r: ArrayView1<'_, f32>) -> [f32; 3] {
+    [r[0], r[1], r[2]]
 }
 
 /// The network's weights as the fused pass takes them.
@@ -144,21 +174,14 @@ pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
     let target: Vec<f32> = points.outer_iter().map(|p| p.dot(&p).sqrt() - 1.0).collect();
     let n = points.nrows() as f32;
     if fused_applies(net) {
-        let enc = net.config.encoding();
-        let e = enc.encode(points);
-        let none = Array2::<f32>::zeros((0, enc.width()));
+        let e = net.config.encoding().encode(points);
+        let none = e.slice(s![0..0, ..]);
         let mut grads: Vec<Array2<f32>> = net.params.iter().map(|p| Array2::zeros(p.value().dim())).collect();
-        let loss = {
-            let mlp = relu_mlp(net);
-            let fwd = step_forward(&mlp, e.view(), none.view());
-            let cot: Vec<f32> = fwd.d_surface.iter().zip(&target).map(|(d, t)| 2.0 * (d - t) / n).collect();
-            step_backward(&mlp, &fwd, &cot, &[], none.view(), &mut grads);
-            fwd.d_surface.iter().zip(&target).map(|(d, t)| (d - t) * (d - t)).sum::<f32>() / n
-        };
+        let out = step(&relu_mlp(net), e.view(), none, &SphereTargets { target: &target, n }, &mut grads);
         for (p, g) in net.params.iter_mut().zip(grads) {
             *p.grad_mut() = g;
         }
-        return loss;
+        return out.d_surface.iter().zip(&target).map(|(d, t)| (d - t) * (d - t)).sum::<f32>() / n;
     }
     let tape = Tape::new();
     let w = net.params.leaves(&tape);
@@ -170,4 +193,22 @@ pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
     net.params.zero_grad();
     net.params.accumulate(&grads);
     loss.item()
+}
+
+/// Cotangents of the pretraining loss `mean (d - t)^2` (surface rows only).
+struct SphereTargets<'a> {
+    target: &'a [f32],
+    n: f32,
+}
+
+impl RowCotangents for SphereTargets<'_> {
+    fn surface(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+        for ((c, &d), &t) in cot_d.iter_mut().zip(d).zip(&self.target[rows]) {
+            *c = 2.0 * (d - t) / self.n;
+        }
+    }
+
+    fn eikonal(&self, _: Range<usize>, _: &[f32], _: ArrayView2<'_, f32>, _: &mut [f32], _: ArrayViewMut2<'_, f32>) {
+        unreachable!("pretraining has no gradient rows")
+    }
 }
