@@ -45,8 +45,13 @@ impl Packed {
     pub fn new(b: ArrayView2<'_, f32>) -> Packed {
         let (k, n) = b.dim();
         let mut data = vec![0.0; n.div_ceil(PANEL) * k * PANEL];
-        for ((kk, j), &v) in b.indexed_iter() {
-            data[((j / PANEL) * k + kk) * PANEL + j % PANEL] = v;
+        // Row by row into each panel (an element-wise indexed scatter cost ~1% of a step).
+        for (kk, row) in b.rows().into_iter().enumerate() {
+            for (p, panel) in data.chunks_exact_mut(k * PANEL).enumerate() {
+                let cols = p * PANEL..(p * PANEL + PANEL).min(n);
+                let dst = &mut panel[kk * PANEL..kk * PANEL + cols.len()];
+                dst.iter_mut().zip(row.slice(ndarray::s![cols])).for_each(|(d, &v)| *d = v);
+            }
         }
         Packed { k, n, data }
     }

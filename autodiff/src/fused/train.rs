@@ -255,12 +255,8 @@ pub fn step_with(
     let (out, workspaces) = run_parts(kernel, &plan, mlp, surface, eikonal, Some(cot));
     grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
         let [gw, gb] = pair else { unreachable!("chunks of two") };
-        gw.fill(0.0);
-        gb.fill(0.0);
-        for ws in &workspaces {
-            gw.iter_mut().zip(&ws.sc.gw[l]).for_each(|(g, &p)| *g += p);
-            gb.iter_mut().zip(&ws.sc.gb[l]).for_each(|(g, &p)| *g += p);
-        }
+        sum_into(gw, workspaces.iter().map(|ws| &ws.sc.gw[l][..]));
+        sum_into(gb, workspaces.iter().map(|ws| &ws.sc.gb[l][..]));
     });
     recycle(workspaces);
     out
@@ -327,6 +323,25 @@ fn run_parts<C: RowCotangents>(
         });
     }
     (StepOutput { d_surface, d_eikonal, grad_eikonal }, workspaces)
+}
+
+/// `out = sum of parts` (row-major partials), in the parts' order (so a step's gradients do
+/// not depend on timing).
+fn sum_into<'a>(out: &mut Array2<f32>, mut parts: impl Iterator<Item = &'a [f32]>) {
+    let Some(out) = out.as_slice_mut() else {
+        // Not row-major (a caller's transposed array): sum row-major, then assign.
+        let mut sum = Array2::zeros(out.raw_dim());
+        sum_into(&mut sum, parts);
+        out.assign(&sum);
+        return;
+    };
+    match parts.next() {
+        Some(first) => out.copy_from_slice(first),
+        None => out.fill(0.0),
+    }
+    for p in parts {
+        out.iter_mut().zip(p).for_each(|(o, &v)| *o += v);
+    }
 }
 
 fn recycle(workspaces: Vec<Workspace>) {
