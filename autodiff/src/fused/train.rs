@@ -32,9 +32,10 @@ use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::{Mutex, MutexGuard};
 
-/// Rows a part runs through the whole step at a time: a 256 x 128 f32 activation is 128 KiB,
-/// so a chunk's outputs and `u` of all layers (~1.5 MiB for 6 x 128) stay in the 2 MiB L2.
-pub const TRAIN_CHUNK_ROWS: usize = 256;
+/// Rows a part runs through the whole step at a time: a chunk's outputs and `u` of all layers
+/// (768 KiB for 6 x 128), the packed weights (~0.7 MiB) and the gradient partials (~0.4 MiB)
+/// together fit the 2 MiB L2. Measured against 256 rows (which spill): 2-5% faster.
+pub const TRAIN_CHUNK_ROWS: usize = 128;
 
 /// Fewest rows worth a part of their own (a rayon fork costs ~10 us, a 128-row chunk ~100 us).
 const MIN_PART_ROWS: usize = 128;

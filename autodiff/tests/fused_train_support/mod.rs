@@ -209,10 +209,10 @@ pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f3
     worst.max(rel(g, w))
 }
 
-/// Both losses, with and without skips, on row counts that straddle the chunk (256 rows; in
+/// Both losses, with and without skips, on row counts that straddle the chunk (128 rows; in
 /// a one-thread pool the 1100 + 1030 rows make 4 parts of more than 256 rows each), the
-/// kernels' 12-row tiles and 32-column panels (widths 29 to 45), and an uneven split over
-/// parts; also a single layer.
+/// kernels' 6- and 12-row tiles and 32- and 64-column panels (widths 29 to 45), and an uneven
+/// split over parts; also a single layer.
 pub fn run_all(tol: f32) {
     let f = 7;
     let mut rng = Rng::new(3);
