@@ -33,6 +33,17 @@ const LANES: usize = 16;
 /// Depth block of [`at_b`] (measured: 8% faster than unblocked 256-row chunks).
 const GRAD_KC: usize = 64;
 
+/// Runs `$run!(H)` for the tile height `$h`, one of the listed literals (a const generic
+/// needs a literal, so each height a kernel can meet is its own arm).
+macro_rules! by_height {
+    ($h:expr, $run:ident, [$($n:literal)*]) => {
+        match $h {
+            $($n => $run!($n),)*
+            h => unreachable!("tile height {h}"),
+        }
+    };
+}
+
 /// A `k x n` matrix packed into column panels of [`PANEL`]: `[panel][k][PANEL]`, zero padded.
 pub(super) struct Packed {
     k: usize,
@@ -132,14 +143,7 @@ unsafe fn rows_packed_impl(
                         }
                     };
                 }
-                match ROWS_MR.min(m - r0) {
-                    6 => by_vectors!(6),
-                    5 => by_vectors!(5),
-                    4 => by_vectors!(4),
-                    3 => by_vectors!(3),
-                    2 => by_vectors!(2),
-                    _ => by_vectors!(1),
-                }
+                by_height!(ROWS_MR.min(m - r0), by_vectors, [6 5 4 3 2 1]);
             }
         }
     }
@@ -321,20 +325,7 @@ unsafe fn at_b_impl(
                             if w > LANES { t.run::<$h, 2>() } else { t.run::<$h, 1>() }
                         };
                     }
-                    match GRAD_MR.min(m - r0) {
-                        12 => by_vectors!(12),
-                        11 => by_vectors!(11),
-                        10 => by_vectors!(10),
-                        9 => by_vectors!(9),
-                        8 => by_vectors!(8),
-                        7 => by_vectors!(7),
-                        6 => by_vectors!(6),
-                        5 => by_vectors!(5),
-                        4 => by_vectors!(4),
-                        3 => by_vectors!(3),
-                        2 => by_vectors!(2),
-                        _ => by_vectors!(1),
-                    }
+                    by_height!(GRAD_MR.min(m - r0), by_vectors, [12 11 10 9 8 7 6 5 4 3 2 1]);
                 }
             }
         }
