@@ -131,6 +131,7 @@ mod tests {
     use nsr_render::camera::{UpAxis, surround};
     use nsr_render::{TraceSettings, trace};
     use nsr_sdf::primitives::Sphere;
+    use std::sync::atomic::{AtomicUsize, Ordering};
 
     #[test]
     fn tracing_through_the_grid_finds_the_same_hits() {
@@ -173,10 +174,50 @@ mod tests {
                 let tol = settings.eps / cos + 1e-6;
                 assert!((ta - exact).abs() <= tol && (tb - exact).abs() <= tol, "{ta} and {tb} vs {exact}");
             }
-            // The grid answers most of the march.
-            let total: u32 = a.iterations.iter().map(|&i| i as u32).sum();
-            assert!(total > 0);
         }
+    }
+
+    /// A sphere's distance times `slope` (< 1: a lower bound that makes the tracer crawl, as a network's
+    /// conservative steps do), counting the points it is asked for.
+    struct Crawling {
+        s: Sphere,
+        slope: f32,
+        asked: AtomicUsize,
+    }
+
+    impl Sdf for Crawling {
+        fn distance(&self, p: Vec3) -> f32 {
+            self.asked.fetch_add(1, Ordering::Relaxed);
+            self.slope * self.s.distance(p)
+        }
+        fn bounds(&self) -> Aabb {
+            self.s.bounds()
+        }
+    }
+
+    #[test]
+    fn the_grid_answers_most_of_the_march() {
+        let s = Sphere { center: Vec3::new(0.1, -0.2, 0.05), radius: 0.6 };
+        let crawling = || Crawling { s, slope: 0.25, asked: AtomicUsize::new(0) };
+        let (plain, behind) = (crawling(), crawling());
+        let grid = OccupancyGrid::build(
+            &plain,
+            s.bounds().padded(0.2),
+            GridSettings { resolution: 24, ..Default::default() },
+            0.0,
+        );
+        plain.asked.store(0, Ordering::Relaxed);
+        let fast = SkippingSdf::new(&behind, grid);
+        let settings = TraceSettings { max_iters: 256, ..TraceSettings::default() };
+        for cam in surround(3, 3.0, 2.0, UpAxis::Y, 48, 40).unwrap() {
+            trace(&plain, &cam, &settings);
+            trace(&fast, &cam, &settings);
+        }
+        // Measured: 50000 queries plain, 12341 behind the grid. The claim is "most" (under half); an exact
+        // sphere would not show it, because the tracer's long steps already reach its surface in a few queries.
+        let (p, f) = (plain.asked.into_inner(), behind.asked.into_inner());
+        eprintln!("field queries: {p} plain, {f} behind the grid");
+        assert!(p > 0 && f * 2 < p, "the grid left {f} of {p} queries to the field");
     }
 
     #[test]
