@@ -62,7 +62,7 @@ enum Command {
         /// Array name in an .npz.
         #[arg(long, default_value = "verts")]
         key: String,
-        /// First reference point used (1 with --every 2 gives the held-out verts[1::2]).
+        /// First reference point used (1 with --every 2 gives the held-out `verts[1::2]`).
         #[arg(long, default_value_t = 0)]
         start: usize,
         /// Use every this many reference points.

@@ -2,9 +2,9 @@
 //!
 //! Each thread takes a band of image rows. Only pixels inside the screen rectangle of the field's bounds are
 //! traced at all, and a ray that misses the field's bounds never marches. The band's other rays form a dense
-//! stream, one array per quantity ([`rays`]), from which finished rays are compacted away, so SIMD lanes and
-//! field evaluations go to rays still marching; every iteration evaluates the field once for all of the band's
-//! rays in one [`Sdf::distance_batch`] call, so analytic and neural fields alike see large batches.
+//! stream, one array per quantity (the private `rays` module), from which finished rays are compacted away, so
+//! SIMD lanes and field evaluations go to rays still marching; every iteration evaluates the field once for all
+//! of the band's rays in one [`Sdf::distance_batch`] call, so analytic and neural fields alike see large batches.
 //!
 //! Per ray the state machine is: **march** by `distance / lipschitz` while on the side of the surface the ray
 //! started on; a distance within `eps` on that side is a **hit**; a distance on the other side means the step

@@ -1,5 +1,5 @@
 //! Every comparison of one view: our sphere tracer's frame against the view's references, pixel by pixel, with
-//! the tolerances of [`crate::tolerance`].
+//! the tolerances of `crate::tolerance`.
 
 use crate::fixture::ViewFixture;
 use crate::report::Row;

@@ -65,7 +65,7 @@ pub struct GridSettings {
     /// field is beyond the cells the surface passes through.
     pub margin: f32,
     /// How much longer than its estimate every answer of a [`SkippingSdf`](super::SkippingSdf) is, in distance
-    /// units ([`OccupancyGrid::lengthen`]): a step may pass the surface by this much, which the tracer's sign test
+    /// units (`OccupancyGrid::lengthen`): a step may pass the surface by this much, which the tracer's sign test
     /// catches and bisects, so rays that graze the surface cross it or pass it instead of crawling along it.
     pub overstep: f32,
 }
