@@ -16,7 +16,7 @@ use ndarray::{ArrayView2, ArrayViewMut2};
 use std::cell::RefCell;
 
 /// Rows per chunk: two 256 x 128 f32 buffers (256 KiB) stay in L2 beside the packed weights,
-/// and a 12-row register tile divides all but 4 of them.
+/// and the row kernel's 6-row register tile divides all but 4 of them.
 pub const CHUNK_ROWS: usize = 256;
 
 /// One dense layer `y = act(x W + b)`.

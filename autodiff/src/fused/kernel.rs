@@ -30,7 +30,7 @@ const GRAD_MR: usize = 12;
 const GRAD_PANEL: usize = 32;
 /// Floats per zmm.
 const LANES: usize = 16;
-/// Depth block of [`at_b`] (measured: 8% faster than unblocked 256-row chunks).
+/// Depth block of [`at_b`] (measured on 256-row chunks: 8% faster than unblocked).
 const GRAD_KC: usize = 64;
 
 /// Runs `$run!(H)` for the tile height `$h`, one of the listed literals (a const generic
@@ -299,7 +299,7 @@ unsafe fn at_b_impl(
     accumulate: bool,
 ) {
     // Depth blocks of GRAD_KC rows: one block's U panel (GRAD_KC x GRAD_PANEL) and P columns
-    // stay in L1 across the row tiles, where all 256 rows of a chunk would overflow it.
+    // stay in L1 across the row tiles, where a whole chunk's rows would overflow it.
     for k0 in (0..k).step_by(GRAD_KC) {
         let kc = GRAD_KC.min(k - k0);
         for c0 in (0..n).step_by(GRAD_PANEL) {

@@ -253,7 +253,7 @@ pub fn step_with(
         assert_eq!(grads[2 * l].dim(), (plan.ins[l], plan.outs[l]), "layer {l}: weight gradient shape");
         assert_eq!(grads[2 * l + 1].dim(), (1, plan.outs[l]), "layer {l}: bias gradient shape");
     }
-    let (out, workspaces) = run_parts(kernel, &plan, mlp, surface, eikonal, Some(cot));
+    let (out, workspaces) = run_parts(kernel, &plan, mlp, surface, eikonal, Some(cot as &dyn RowCotangents));
     grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
         let [gw, gb] = pair else { unreachable!("chunks of two") };
         sum_into(gw, workspaces.iter().map(|ws| &ws.sc.gw[l][..]));
@@ -271,32 +271,20 @@ pub fn step_with(
 pub fn gradients(mlp: &ReluMlp<'_>, features: ArrayView2<'_, f32>) -> (Vec<f32>, Array2<f32>) {
     let plan = Plan::new(mlp, features.ncols());
     let none = features.slice(s![0..0, ..]);
-    let (out, workspaces) = run_parts(gemm::kernel(), &plan, mlp, none, features, None::<&NoLoss>);
+    let (out, workspaces) = run_parts(gemm::kernel(), &plan, mlp, none, features, None);
     recycle(workspaces);
     (out.d_eikonal, out.grad_eikonal)
 }
 
-/// The cotangent type of a pass without a loss (never called).
-struct NoLoss;
-
-impl RowCotangents for NoLoss {
-    fn surface(&self, _: Range<usize>, _: &[f32], _: &mut [f32]) {
-        unreachable!("no loss")
-    }
-    fn eikonal(&self, _: Range<usize>, _: &[f32], _: ArrayView2<'_, f32>, _: &mut [f32], _: ArrayViewMut2<'_, f32>) {
-        unreachable!("no loss")
-    }
-}
-
 /// Runs every part (the backward terms too when there is a loss); returns the outputs and the
 /// parts' workspaces with their gradient partials.
-fn run_parts<C: RowCotangents>(
+fn run_parts(
     kernel: Kernel,
     plan: &Plan,
     mlp: &ReluMlp<'_>,
     surface: ArrayView2<'_, f32>,
     eikonal: ArrayView2<'_, f32>,
-    cot: Option<&C>,
+    cot: Option<&dyn RowCotangents>,
 ) -> (StepOutput, Vec<Workspace>) {
     let f = plan.features;
     assert_eq!(eikonal.ncols(), f, "surface and eikonal rows differ in width");
@@ -415,14 +403,14 @@ struct PartIo<'a> {
 }
 
 /// The part's rows, chunk by chunk, through the forward pass and, given a loss, the backward.
-fn run_part<C: RowCotangents>(
+fn run_part(
     kernel: Kernel,
     plan: &Plan,
     mlp: &ReluMlp<'_>,
     wts: &Weights,
     ws: &mut Workspace,
     io: PartIo<'_>,
-    cot: Option<&C>,
+    cot: Option<&dyn RowCotangents>,
 ) {
     let PartIo { xs, xe, first_surface, first_eikonal, ds, de, mut ge } = io;
     let Workspace { acts, sc } = ws;

@@ -78,7 +78,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
         weights,
         n_s: n_s as f32,
         n_r: n_r as f32,
-        normals: normals.map(|n| (n.reborrow(), weights.normal)),
+        normals: normals.map(|n| n.reborrow()),
     };
     let out = step(&relu_mlp(net), e_plain.view(), e_grad.view(), &cot, &mut grads);
     for (p, g) in net.params.iter_mut().zip(grads) {
@@ -116,8 +116,8 @@ struct PointsCotangents<'a> {
     weights: &'a LossWeights,
     n_s: f32,
     n_r: f32,
-    /// The cloud's normals and the normal term's weight, when it is on.
-    normals: Option<(ArrayView2<'a, f32>, f32)>,
+    /// The cloud's normals, when the normal term is on.
+    normals: Option<ArrayView2<'a, f32>>,
 }
 
 impl RowCotangents for PointsCotangents<'_> {
@@ -139,12 +139,12 @@ impl RowCotangents for PointsCotangents<'_> {
         let e = self.features.slice(s![rows.clone(), ..]);
         let g = self.enc.pullback_encoded(e, grad);
         let mut cot_g = Array2::<f32>::zeros((rows.len(), 3));
-        let cloud_rows = self.normals.map_or(0, |(n, _)| n.nrows());
+        let cloud_rows = self.normals.map_or(0, |n| n.nrows());
         for (i, r) in rows.enumerate() {
             let (cot, scale) = match self.normals {
-                Some((n, w)) if r < cloud_rows => {
+                Some(n) if r < cloud_rows => {
                     cot_d[i] = sign(d[i]) / self.n_s;
-                    (normal_term(row3(g.row(i)), row3(n.row(r))).1, w / self.n_s)
+                    (normal_term(row3(g.row(i)), row3(n.row(r))).1, self.weights.normal / self.n_s)
                 }
                 _ => {
                     cot_d[i] = self.weights.inter * inter_term(d[i]).1 / self.n_r;
