@@ -6,11 +6,16 @@
 //! gradient, for normals and the eikonal term) and [`Harmonic::pushforward`] (a point cotangent
 //! to a feature cotangent, for differentiating that term again).
 
-use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2, Zip};
+use super::sincos::sin_cos_into;
+use nsr_autodiff::ndarray::parallel::prelude::*;
+use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2, Axis, Zip};
 use nsr_autodiff::{Real, Var, concat};
 
 /// Rows from which the encoding and its Jacobian split over the cores (below, a fork costs more than it saves).
 const PARALLEL_ROWS: usize = 2048;
+
+/// Rows one task encodes (a task's arguments, sines and cosines: 36 KiB at 4 frequencies).
+const ENCODE_BLOCK_ROWS: usize = 256;
 
 /// The encoding with `freqs` frequencies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -27,25 +32,29 @@ impl Harmonic {
 
     /// Encodes `points` (`N x 3`) into `out` (`N x width`), rows split over the cores when there are many.
     pub fn encode_into(&self, points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>) {
-        let n = self.freqs;
         assert_eq!(out.dim(), (points.nrows(), self.width()), "encoding output shape");
-        let row = |p: ArrayView1<'_, f32>, mut o: ArrayViewMut1<'_, f32>| {
-            for j in 0..3 {
-                let mut f = 1.0f32;
-                for k in 0..n {
-                    let (s, c) = (f * p[j]).sin_cos();
-                    o[j * n + k] = s;
-                    o[3 * n + j * n + k] = c;
-                    f *= 2.0;
-                }
-                o[6 * n + j] = p[j];
-            }
-        };
-        let zip = Zip::from(points.rows()).and(out.rows_mut());
         if points.nrows() >= PARALLEL_ROWS {
-            zip.par_for_each(row);
+            let blocks = points.axis_chunks_iter(Axis(0), ENCODE_BLOCK_ROWS).into_par_iter();
+            blocks.zip(out.axis_chunks_iter_mut(Axis(0), ENCODE_BLOCK_ROWS)).for_each(|(p, o)| self.encode_block(p, o));
         } else {
-            zip.for_each(row);
+            self.encode_block(points, out.view_mut());
+        }
+    }
+
+    /// [`Harmonic::encode_into`] on one thread: the block's arguments `2^k x_j`, then all their
+    /// sines and cosines in one vectorised call.
+    fn encode_block(&self, points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>) {
+        let n = self.freqs;
+        let m = 3 * n;
+        let args: Vec<f32> =
+            points.rows().into_iter().flat_map(|p| (0..m).map(move |q| (1u32 << (q % n)) as f32 * p[q / n])).collect();
+        let (mut sin, mut cos) = (vec![0.0; args.len()], vec![0.0; args.len()]);
+        sin_cos_into(&args, &mut sin, &mut cos);
+        for (i, (p, mut o)) in points.rows().into_iter().zip(out.rows_mut()).enumerate() {
+            let o = o.as_slice_mut().expect("encoding output rows are contiguous");
+            o[..m].copy_from_slice(&sin[i * m..(i + 1) * m]);
+            o[m..2 * m].copy_from_slice(&cos[i * m..(i + 1) * m]);
+            o[2 * m..].iter_mut().zip(p).for_each(|(o, &x)| *o = x);
         }
     }
 

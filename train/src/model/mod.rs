@@ -5,6 +5,7 @@ mod encoding;
 mod field;
 mod network;
 mod occupancy;
+mod sincos;
 mod skipping;
 
 pub use encoding::Harmonic;
