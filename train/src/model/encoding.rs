@@ -8,7 +8,7 @@
 
 use super::sincos::sin_cos_into;
 use nsr_autodiff::ndarray::parallel::prelude::*;
-use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2, Axis, Zip};
+use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut1, ArrayViewMut2, Axis, Zip, s};
 use nsr_autodiff::{Real, Var, concat};
 
 /// Rows from which the encoding and its Jacobian split over the cores (below, a fork costs more than it saves).
@@ -50,11 +50,12 @@ impl Harmonic {
             points.rows().into_iter().flat_map(|p| (0..m).map(move |q| (1u32 << (q % n)) as f32 * p[q / n])).collect();
         let (mut sin, mut cos) = (vec![0.0; args.len()], vec![0.0; args.len()]);
         sin_cos_into(&args, &mut sin, &mut cos);
+        // Any output layout (a strided view too), as before the vectorised path.
         for (i, (p, mut o)) in points.rows().into_iter().zip(out.rows_mut()).enumerate() {
-            let o = o.as_slice_mut().expect("encoding output rows are contiguous");
-            o[..m].copy_from_slice(&sin[i * m..(i + 1) * m]);
-            o[m..2 * m].copy_from_slice(&cos[i * m..(i + 1) * m]);
-            o[2 * m..].iter_mut().zip(p).for_each(|(o, &x)| *o = x);
+            let row = i * m..(i + 1) * m;
+            o.slice_mut(s![..m]).assign(&ArrayView1::from(&sin[row.clone()]));
+            o.slice_mut(s![m..2 * m]).assign(&ArrayView1::from(&cos[row]));
+            o.slice_mut(s![2 * m..]).assign(&p);
         }
     }
 
