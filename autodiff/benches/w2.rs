@@ -99,11 +99,11 @@ struct PointsLoss {
 }
 
 impl fused::RowCotangents for PointsLoss {
-    fn surface(&self, _: std::ops::Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+    fn value_rows(&self, _: std::ops::Range<usize>, d: &[f32], cot_d: &mut [f32]) {
         cot_d.iter_mut().zip(d).for_each(|(c, d)| *c = d.signum() / self.ns);
     }
 
-    fn eikonal(
+    fn gradient_rows(
         &self,
         _: std::ops::Range<usize>,
         d: &[f32],
@@ -136,7 +136,7 @@ fn fused_step(
     };
     let cot = PointsLoss { ns: es.nrows() as f32, ne: ee.nrows() as f32 };
     let out = fused::step(&mlp, es.view(), ee.view(), &cot, grads);
-    let loss = out.grad_eikonal.rows().into_iter().map(|r| (r.dot(&r).sqrt() - 1.0).abs()).sum::<f32>();
+    let loss = out.grad.rows().into_iter().map(|r| (r.dot(&r).sqrt() - 1.0).abs()).sum::<f32>();
     drop(mlp);
     for (p, g) in ps.iter_mut().zip(grads.iter()) {
         p.grad_mut().assign(g);

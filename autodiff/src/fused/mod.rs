@@ -2,10 +2,10 @@
 //!
 //! [`forward`] (or [`DenseStack`], packed once for many calls) runs a stack of dense layers
 //! for inference (rendering), chunked so activations stay in cache. [`step`] is one training
-//! step of a ReLU MLP with an input-gradient (eikonal) loss: distances, their gradients with
+//! step of a ReLU MLP under a loss on its values and input gradients: values, their gradients with
 //! respect to the features, and the weight gradients of any row-wise loss on both
 //! ([`RowCotangents`]), reverse-over-reverse as the tape would compute it but in 7 GEMM passes
-//! per surface-plus-eikonal pair of points (the tape records dozens of ops), on AVX-512
+//! per pair of a value row and a gradient row (the tape records dozens of ops), on AVX-512
 //! kernels with bias, ReLU and masks in their epilogues; [`gradients`] is its first half.
 //! Both are tested against the generic tape (`tests/fused.rs`, `tests/fused_train.rs`,
 //! `tests/fused_train_portable.rs`).

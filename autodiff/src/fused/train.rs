@@ -1,4 +1,4 @@
-//! One training step of a ReLU MLP under an input-gradient (eikonal) loss, scheduled by hand.
+//! One training step of a ReLU MLP under a loss on its values and its input gradients, scheduled by hand.
 //!
 //! With masks `m_l = [z_l > 0]`, the gradient of `d` with respect to the features, seeded with
 //! 1 per row, is `u_{n-1} = 1`, `u_{l-1} = (u_l W_l^T)[hidden] * m_{l-1}`, and `dd/dE` collects
@@ -7,10 +7,10 @@
 //! cotangent `C` of `dd/dE`) runs *forward*: with `G_0 = C`, `v_l = (G_l W_l) * m_l` and
 //! `G_l = [v_{l-1}, C]` at skip layers (`v_{l-1}` otherwise), and each layer's weight gradient
 //! gains `G_l^T u_l`; the biases gain nothing (the masks are constant). The first-order term
-//! through `d` (cotangent `s` per row) has deltas `s u_l`, so for an eikonal row both terms are
-//! one product, `dW_l += (s x_l + G_l)^T u_l`, with `x_l` the layer's input. Surface rows take
-//! an ordinary backward pass. In GEMM passes per layer: eikonal rows forward, `u`, `v`, `dW`
-//! (4); surface rows forward, deltas, `dW` (3).
+//! through `d` (cotangent `s` per row) has deltas `s u_l`, so for a gradient row both terms are
+//! one product, `dW_l += (s x_l + G_l)^T u_l`, with `x_l` the layer's input. Value rows take
+//! an ordinary backward pass. In GEMM passes per layer: gradient rows forward, `u`, `v`, `dW`
+//! (4); value rows forward, deltas, `dW` (3).
 //!
 //! Rows are split over the cores in parts. Each part runs [`TRAIN_CHUNK_ROWS`] rows at a time
 //! through the *whole* step: forward, input gradient, the caller's cotangents for those rows
@@ -48,17 +48,17 @@ const PARTS_PER_THREAD: usize = 2;
 const POOL_MAX: usize = 64;
 
 /// A loss's cotangents, asked for a chunk of rows at a time as soon as the step has computed
-/// those rows' distances (and, for eikonal rows, their gradients). Called from the worker
+/// those rows' values (and, for gradient rows, their input gradients). Called from the worker
 /// threads, in no fixed order; each call must overwrite every entry of its outputs (they
 /// arrive zeroed).
 pub trait RowCotangents: Sync {
-    /// `dL/dd` for surface rows `rows` (indices into the step's surface set), whose distances
+    /// `dL/dd` for value rows `rows` (indices into the step's value set), whose values
     /// are `d`.
-    fn surface(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]);
+    fn value_rows(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]);
 
-    /// `dL/dd` and `dL/d(dd/dE)` (`rows.len() x F`) for eikonal rows `rows`, whose distances
+    /// `dL/dd` and `dL/d(dd/dE)` (`rows.len() x F`) for gradient rows `rows`, whose values
     /// are `d` and gradients with respect to the features `grad`.
-    fn eikonal(
+    fn gradient_rows(
         &self,
         rows: Range<usize>,
         d: &[f32],
@@ -70,12 +70,12 @@ pub trait RowCotangents: Sync {
 
 /// What a step computes on its way to the gradients.
 pub struct StepOutput {
-    /// `d` for each surface row.
-    pub d_surface: Vec<f32>,
-    /// `d` for each eikonal row.
-    pub d_eikonal: Vec<f32>,
-    /// `N_e x F`: `dd/dE` for each eikonal row.
-    pub grad_eikonal: Array2<f32>,
+    /// `d` for each value row.
+    pub d_value: Vec<f32>,
+    /// `d` for each gradient row.
+    pub d_gradient: Vec<f32>,
+    /// `N_g x F`: `dd/dE` for each gradient row.
+    pub grad: Array2<f32>,
 }
 
 /// One part's chunk buffers and weight-gradient partials.
@@ -93,7 +93,7 @@ struct Acts {
     /// Output of each hidden layer, row stride [`Plan::stride`] (features appended when the
     /// next layer is a skip).
     h: Vec<Vec<f32>>,
-    /// `u_l` of each hidden layer (eikonal chunks).
+    /// `u_l` of each hidden layer (gradient-row chunks).
     u: Vec<Vec<f32>>,
 }
 
@@ -215,7 +215,7 @@ impl Weights {
     }
 }
 
-/// One training step: distances of the surface rows, distances and `dd/dE` of the eikonal
+/// One training step: values `d` of the value rows, values and `dd/dE` of the gradient
 /// rows, the loss's cotangents for them from `cot`, and `dL/dW_l`, `dL/db_l` written into
 /// `grads` (order w0, b0, w1, b1, ...; shapes of the weights, biases `1 x out`), overwriting.
 /// Equals what the generic tape gives for the same loss (reverse-over-reverse) up to f32
@@ -226,12 +226,12 @@ impl Weights {
 /// gradient is misshapen.
 pub fn step(
     mlp: &ReluMlp<'_>,
-    surface: ArrayView2<'_, f32>,
-    eikonal: ArrayView2<'_, f32>,
+    value_rows: ArrayView2<'_, f32>,
+    gradient_rows: ArrayView2<'_, f32>,
     cot: &impl RowCotangents,
     grads: &mut [Array2<f32>],
 ) -> StepOutput {
-    step_with(gemm::kernel(), mlp, surface, eikonal, cot, grads)
+    step_with(gemm::kernel(), mlp, value_rows, gradient_rows, cot, grads)
 }
 
 /// [`step`] on a chosen GEMM kernel (to compare the portable path with AVX-512).
@@ -241,19 +241,19 @@ pub fn step(
 pub fn step_with(
     kernel: Kernel,
     mlp: &ReluMlp<'_>,
-    surface: ArrayView2<'_, f32>,
-    eikonal: ArrayView2<'_, f32>,
+    value_rows: ArrayView2<'_, f32>,
+    gradient_rows: ArrayView2<'_, f32>,
     cot: &impl RowCotangents,
     grads: &mut [Array2<f32>],
 ) -> StepOutput {
-    let plan = Plan::new(mlp, surface.ncols());
+    let plan = Plan::new(mlp, value_rows.ncols());
     let nl = plan.layers();
     assert_eq!(grads.len(), 2 * nl, "one weight and one bias gradient per layer");
     for l in 0..nl {
         assert_eq!(grads[2 * l].dim(), (plan.ins[l], plan.outs[l]), "layer {l}: weight gradient shape");
         assert_eq!(grads[2 * l + 1].dim(), (1, plan.outs[l]), "layer {l}: bias gradient shape");
     }
-    let (out, workspaces) = run_parts(kernel, &plan, mlp, surface, eikonal, Some(cot as &dyn RowCotangents));
+    let (out, workspaces) = run_parts(kernel, &plan, mlp, value_rows, gradient_rows, Some(cot as &dyn RowCotangents));
     grads.par_chunks_exact_mut(2).enumerate().for_each(|(l, pair)| {
         let [gw, gb] = pair else { unreachable!("chunks of two") };
         sum_into(gw, workspaces.iter().map(|ws| &ws.sc.gw[l][..]));
@@ -273,7 +273,7 @@ pub fn gradients(mlp: &ReluMlp<'_>, features: ArrayView2<'_, f32>) -> (Vec<f32>,
     let none = features.slice(s![0..0, ..]);
     let (out, workspaces) = run_parts(gemm::kernel(), &plan, mlp, none, features, None);
     recycle(workspaces);
-    (out.d_eikonal, out.grad_eikonal)
+    (out.d_gradient, out.grad)
 }
 
 /// Runs every part (the backward terms too when there is a loss); returns the outputs and the
@@ -282,13 +282,13 @@ fn run_parts(
     kernel: Kernel,
     plan: &Plan,
     mlp: &ReluMlp<'_>,
-    surface: ArrayView2<'_, f32>,
-    eikonal: ArrayView2<'_, f32>,
+    value_rows: ArrayView2<'_, f32>,
+    gradient_rows: ArrayView2<'_, f32>,
     cot: Option<&dyn RowCotangents>,
 ) -> (StepOutput, Vec<Workspace>) {
     let f = plan.features;
-    assert_eq!(eikonal.ncols(), f, "surface and eikonal rows differ in width");
-    let (ns, ne) = (surface.nrows(), eikonal.nrows());
+    assert_eq!(gradient_rows.ncols(), f, "value and gradient rows differ in width");
+    let (ns, ne) = (value_rows.nrows(), gradient_rows.nrows());
     let wts = Weights::new(kernel, plan, mlp);
     let ranges = partition(ns, ne);
     let mut workspaces: Vec<Workspace> = {
@@ -296,22 +296,22 @@ fn run_parts(
         ranges.iter().map(|_| pool.pop().unwrap_or_default()).collect()
     };
     workspaces.iter_mut().for_each(|ws| ws.prepare(plan));
-    let mut d_surface = vec![0.0; ns];
-    let mut d_eikonal = vec![0.0; ne];
-    let mut grad_eikonal = Array2::zeros((ne, f));
+    let mut d_value = vec![0.0; ns];
+    let mut d_gradient = vec![0.0; ne];
+    let mut grad = Array2::zeros((ne, f));
     {
-        let ds = split_slice(&mut d_surface, ranges.iter().map(|r| r.0.len()));
-        let de = split_slice(&mut d_eikonal, ranges.iter().map(|r| r.1.len()));
-        let ge = split_rows(grad_eikonal.view_mut(), ranges.iter().map(|r| r.1.len()));
+        let ds = split_slice(&mut d_value, ranges.iter().map(|r| r.0.len()));
+        let de = split_slice(&mut d_gradient, ranges.iter().map(|r| r.1.len()));
+        let ge = split_rows(grad.view_mut(), ranges.iter().map(|r| r.1.len()));
         let jobs: Vec<_> = workspaces.iter_mut().zip(&ranges).zip(ds).zip(de).zip(ge).collect();
         run(jobs, |((((ws, (rs, re)), ds), de), ge)| {
-            let xs = surface.slice(s![rs.clone(), ..]);
-            let xe = eikonal.slice(s![re.clone(), ..]);
-            let io = PartIo { xs, xe, first_surface: rs.start, first_eikonal: re.start, ds, de, ge };
+            let xs = value_rows.slice(s![rs.clone(), ..]);
+            let xe = gradient_rows.slice(s![re.clone(), ..]);
+            let io = PartIo { xs, xe, first_value: rs.start, first_gradient: re.start, ds, de, ge };
             run_part(kernel, plan, mlp, &wts, ws, io, cot);
         });
     }
-    (StepOutput { d_surface, d_eikonal, grad_eikonal }, workspaces)
+    (StepOutput { d_value, d_gradient, grad }, workspaces)
 }
 
 /// `out = sum of parts` (row-major partials), in the parts' order (so a step's gradients do
@@ -342,7 +342,7 @@ fn recycle(workspaces: Vec<Workspace>) {
     }
 }
 
-/// Surface and eikonal row ranges of each part: both sets split evenly, so every part does
+/// Value and gradient row ranges of each part: both sets split evenly, so every part does
 /// the same mix of work, into [`PARTS_PER_THREAD`] parts per worker so that rayon can
 /// rebalance when a core is busy with something else.
 fn partition(ns: usize, ne: usize) -> Vec<(Range<usize>, Range<usize>)> {
@@ -393,10 +393,10 @@ fn chunks(n: usize) -> impl Iterator<Item = Range<usize>> {
 struct PartIo<'a> {
     xs: ArrayView2<'a, f32>,
     xe: ArrayView2<'a, f32>,
-    /// Index of `xs`'s first row in the step's surface set.
-    first_surface: usize,
-    /// Index of `xe`'s first row in the step's eikonal set.
-    first_eikonal: usize,
+    /// Index of `xs`'s first row in the step's value set.
+    first_value: usize,
+    /// Index of `xe`'s first row in the step's gradient set.
+    first_gradient: usize,
     ds: &'a mut [f32],
     de: &'a mut [f32],
     ge: ArrayViewMut2<'a, f32>,
@@ -412,7 +412,7 @@ fn run_part(
     io: PartIo<'_>,
     cot: Option<&dyn RowCotangents>,
 ) {
-    let PartIo { xs, xe, first_surface, first_eikonal, ds, de, mut ge } = io;
+    let PartIo { xs, xe, first_value, first_gradient, ds, de, mut ge } = io;
     let Workspace { acts, sc } = ws;
     let f = plan.features;
     for c in chunks(xs.nrows()) {
@@ -422,8 +422,8 @@ fn run_part(
         if let Some(cot) = cot {
             let s = &mut sc.s[..n];
             s.fill(0.0);
-            cot.surface(first_surface + c.start..first_surface + c.end, &ds[c], s);
-            surface_rows(kernel, plan, wts, acts, sc, n);
+            cot.value_rows(first_value + c.start..first_value + c.end, &ds[c], s);
+            value_backward(kernel, plan, wts, acts, sc, n);
         }
     }
     for c in chunks(xe.nrows()) {
@@ -436,9 +436,9 @@ fn run_part(
             s.fill(0.0);
             let mut cg = view_mut(&mut sc.cg, f, 0..n, f);
             cg.fill(0.0);
-            let rows = first_eikonal + c.start..first_eikonal + c.end;
-            cot.eikonal(rows, &de[c.clone()], ge.slice(s![c, ..]), s, cg);
-            eikonal_rows(kernel, plan, wts, acts, sc, n);
+            let rows = first_gradient + c.start..first_gradient + c.end;
+            cot.gradient_rows(rows, &de[c.clone()], ge.slice(s![c, ..]), s, cg);
+            gradient_backward(kernel, plan, wts, acts, sc, n);
         }
     }
     if cot.is_some() {
@@ -519,8 +519,8 @@ fn input_grad_rows(
     }
 }
 
-/// Ordinary backward pass of the chunk's first `n` (surface) rows, cotangents `sc.s`.
-fn surface_rows(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mut Scratch, n: usize) {
+/// Ordinary backward pass of the chunk's first `n` (value) rows, cotangents `sc.s`.
+fn value_backward(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mut Scratch, n: usize) {
     let Scratch { ping, pong, s, gw, gb, fresh, .. } = sc;
     let s = &s[..n];
     let nl = plan.layers();
@@ -549,9 +549,9 @@ fn surface_rows(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mu
     }
 }
 
-/// Both backward terms of the chunk's first `n` (eikonal) rows, cotangents `sc.s` and
+/// Both backward terms of the chunk's first `n` (gradient) rows, cotangents `sc.s` and
 /// `sc.cg`: `C` carried forward through the masked layers, and `dW_l += (s x_l + G_l)^T u_l`.
-fn eikonal_rows(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mut Scratch, n: usize) {
+fn gradient_backward(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &mut Scratch, n: usize) {
     let Scratch { ping, pong, s, cg, gw, gb, fresh } = sc;
     let (nl, f) = (plan.layers(), plan.features);
     let (s, cg) = (&s[..n], view(cg, f, 0..n, f));

@@ -72,7 +72,7 @@ impl Net {
     }
 }
 
-/// A loss of `(d_surface, d_eikonal, grad_eikonal)` on the tape.
+/// A loss of `(d_value, d_gradient, grad)` on the tape.
 pub type Loss = dyn Fn(&Var<f32>, &Var<f32>, &Var<f32>) -> Var<f32>;
 
 /// `sum(a d_s) + sum(b d_e) + sum(C G)`: its cotangents are `a`, `b`, `C` themselves.
@@ -122,12 +122,12 @@ struct Fixed<'a> {
 }
 
 impl RowCotangents for Fixed<'_> {
-    fn surface(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+    fn value_rows(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
         self.asked.lock().unwrap().push((false, rows.clone(), d.to_vec(), Array2::zeros((0, 0))));
         cot_d.copy_from_slice(&self.cs[rows]);
     }
 
-    fn eikonal(
+    fn gradient_rows(
         &self,
         rows: Range<usize>,
         d: &[f32],
@@ -150,13 +150,13 @@ fn check_asked(asked: &mut [Asked], fwd: &StepOutput) {
         assert_eq!(rows.start, *next, "rows asked twice or skipped");
         *next = rows.end;
         if *eikonal {
-            assert_eq!(&d[..], &fwd.d_eikonal[rows.clone()], "eikonal rows {rows:?}: d differs");
-            assert_eq!(g, &fwd.grad_eikonal.slice(s![rows.clone(), ..]), "eikonal rows {rows:?}: dd/dE differs");
+            assert_eq!(&d[..], &fwd.d_gradient[rows.clone()], "eikonal rows {rows:?}: d differs");
+            assert_eq!(g, &fwd.grad.slice(s![rows.clone(), ..]), "eikonal rows {rows:?}: dd/dE differs");
         } else {
-            assert_eq!(&d[..], &fwd.d_surface[rows.clone()], "surface rows {rows:?}: d differs");
+            assert_eq!(&d[..], &fwd.d_value[rows.clone()], "surface rows {rows:?}: d differs");
         }
     }
-    assert_eq!((next_s, next_e), (fwd.d_surface.len(), fwd.d_eikonal.len()), "not every row was asked for");
+    assert_eq!((next_s, next_e), (fwd.d_value.len(), fwd.d_gradient.len()), "not every row was asked for");
 }
 
 /// `max |a - b| / max |b|` (norm-wise relative error; 0 for empty arrays).
@@ -194,12 +194,12 @@ pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f3
     let fwd = step(&mlp, xs.view(), xe.view(), &cot, &mut got);
     check_asked(&mut cot.asked.lock().unwrap(), &fwd);
     let (d_only, g_only) = gradients(&mlp, xe.view());
-    assert_eq!(d_only, fwd.d_eikonal, "gradients() differs from the step's first half");
-    assert_eq!(g_only, fwd.grad_eikonal, "gradients() differs from the step's first half");
+    assert_eq!(d_only, fwd.d_gradient, "gradients() differs from the step's first half");
+    assert_eq!(g_only, fwd.grad, "gradients() differs from the step's first half");
 
-    let worst = rel(fwd.d_surface.iter().copied(), ds.value().iter().copied())
-        .max(rel(fwd.d_eikonal.iter().copied(), de.value().iter().copied()))
-        .max(rel(fwd.grad_eikonal.iter().copied(), g.value().iter().copied()));
+    let worst = rel(fwd.d_value.iter().copied(), ds.value().iter().copied())
+        .max(rel(fwd.d_gradient.iter().copied(), de.value().iter().copied()))
+        .max(rel(fwd.grad.iter().copied(), g.value().iter().copied()));
     // Gradients: norm-wise over the whole parameter vector. Per tensor would be ill-conditioned
     // for the output bias, a single sum of signed per-row cotangents that cancels to ~1/50 of
     // its terms' size.

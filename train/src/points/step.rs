@@ -86,13 +86,13 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
     }
 
     // The loss values, from the distances and gradients the step computed.
-    let g = enc.pullback_encoded(e_grad.view(), out.grad_eikonal.view());
+    let g = enc.pullback_encoded(e_grad.view(), out.grad.view());
     let cloud_rows = if normals.is_some() { n_s } else { 0 };
-    let surface_d: &[f32] = if normals.is_some() { &out.d_eikonal[..n_s] } else { &out.d_surface };
+    let surface_d: &[f32] = if normals.is_some() { &out.d_gradient[..n_s] } else { &out.d_value };
     let mean = |sum: f64, n: usize| (sum / n as f64) as f32;
     let mut terms = Losses {
         surface: mean(surface_d.iter().map(|d| f64::from(d.abs())).sum(), n_s),
-        inter: mean(out.d_eikonal[cloud_rows..].iter().map(|&d| f64::from(inter_term(d).0)).sum(), n_r),
+        inter: mean(out.d_gradient[cloud_rows..].iter().map(|&d| f64::from(inter_term(d).0)).sum(), n_r),
         eikonal: mean(g.outer_iter().skip(cloud_rows).map(|r| f64::from(eikonal_term(row3(r)).0)).sum(), n_r),
         normal: match normals {
             Some(n) => {
@@ -121,14 +121,14 @@ struct PointsCotangents<'a> {
 }
 
 impl RowCotangents for PointsCotangents<'_> {
-    fn surface(&self, _rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+    fn value_rows(&self, _rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
         // d/dd mean |d| = sign(d) / N.
         for (c, &d) in cot_d.iter_mut().zip(d) {
             *c = sign(d) / self.n_s;
         }
     }
 
-    fn eikonal(
+    fn gradient_rows(
         &self,
         rows: Range<usize>,
         d: &[f32],
@@ -181,7 +181,7 @@ pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
         for (p, g) in net.params.iter_mut().zip(grads) {
             *p.grad_mut() = g;
         }
-        return out.d_surface.iter().zip(&target).map(|(d, t)| (d - t) * (d - t)).sum::<f32>() / n;
+        return out.d_value.iter().zip(&target).map(|(d, t)| (d - t) * (d - t)).sum::<f32>() / n;
     }
     let tape = Tape::new();
     let w = net.params.leaves(&tape);
@@ -202,13 +202,20 @@ struct SphereTargets<'a> {
 }
 
 impl RowCotangents for SphereTargets<'_> {
-    fn surface(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
+    fn value_rows(&self, rows: Range<usize>, d: &[f32], cot_d: &mut [f32]) {
         for ((c, &d), &t) in cot_d.iter_mut().zip(d).zip(&self.target[rows]) {
             *c = 2.0 * (d - t) / self.n;
         }
     }
 
-    fn eikonal(&self, _: Range<usize>, _: &[f32], _: ArrayView2<'_, f32>, _: &mut [f32], _: ArrayViewMut2<'_, f32>) {
+    fn gradient_rows(
+        &self,
+        _: Range<usize>,
+        _: &[f32],
+        _: ArrayView2<'_, f32>,
+        _: &mut [f32],
+        _: ArrayViewMut2<'_, f32>,
+    ) {
         unreachable!("pretraining has no gradient rows")
     }
 }
