@@ -18,6 +18,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod accel;
 pub mod camera;
 mod error;
 pub mod mesh;

@@ -7,7 +7,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nsr_render::{TraceImage, TraceSettings, trace_into};
-use nsr_train::model::GridSettings;
+use nsr_render::accel::GridSettings;
 use nsr_train::points::{cameras, load_field};
 use std::path::PathBuf;
 use std::time::Duration;

@@ -3,7 +3,8 @@
 //! paths of [`nsr_autodiff::fused`] (distances by a [`DenseStack`] packed once, gradients by
 //! [`fused::gradients`] pulled back through the encoding), other activations the tape in bounded chunks.
 
-use super::{Activation, GridSettings, NetworkConfig, OccupancyGrid, SdfNetwork, SkippingSdf, forward_var};
+use super::{Activation, NetworkConfig, SdfNetwork, forward_var};
+use nsr_render::accel::{GridSettings, OccupancyGrid, SkippingSdf};
 use nsr_autodiff::fused::{self, Dense, DenseStack, ReluMlp};
 use nsr_autodiff::ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use nsr_autodiff::{Tape, grad};

@@ -2,7 +2,8 @@
 //! R = 3, f = 2, up y, 20 views).
 
 use crate::Result;
-use crate::model::{GridSettings, NeuralSdf};
+use crate::model::NeuralSdf;
+use nsr_render::accel::GridSettings;
 use nsr_render::camera::{UpAxis, surround};
 use nsr_render::output::{to_rgb8, write_gif, write_png};
 use nsr_render::shade::shade_into;

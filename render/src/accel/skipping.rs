@@ -127,9 +127,9 @@ impl<S: Sdf> Sdf for SkippingSdf<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::GridSettings;
-    use nsr_render::camera::{UpAxis, surround};
-    use nsr_render::{TraceSettings, trace};
+    use crate::accel::GridSettings;
+    use crate::camera::{UpAxis, surround};
+    use crate::{TraceSettings, trace};
     use nsr_sdf::primitives::Sphere;
     use std::sync::atomic::{AtomicUsize, Ordering};
 
