@@ -6,8 +6,8 @@
 //! the build, `w6/bunny_frame_256_with_build` both together); `w6/bunny_frame_256_plain` is the network alone.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nsr_render::{TraceImage, TraceSettings, trace_into};
 use nsr_render::accel::GridSettings;
+use nsr_render::{TraceImage, TraceSettings, trace_into};
 use nsr_train::points::{cameras, load_field};
 use std::path::PathBuf;
 use std::time::Duration;

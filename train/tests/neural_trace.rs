@@ -4,9 +4,9 @@
 
 use nsr_autodiff::Tape;
 use nsr_autodiff::ndarray::Array2;
+use nsr_render::accel::GridSettings;
 use nsr_render::{Camera, TraceImage, TraceSettings, trace};
 use nsr_sdf::{Points, Sdf, Vec3};
-use nsr_render::accel::GridSettings;
 use nsr_train::model::{NeuralSdf, forward_var};
 use nsr_train::points::{cameras, extract_mesh, load_field};
 use std::path::PathBuf;

@@ -3,11 +3,11 @@
 //! paths of [`nsr_autodiff::fused`] (distances by a [`DenseStack`] packed once, gradients by
 //! [`fused::gradients`] pulled back through the encoding), other activations the tape in bounded chunks.
 
-use super::{Activation, NetworkConfig, SdfNetwork, forward_var};
-use nsr_render::accel::{GridSettings, OccupancyGrid, SkippingSdf};
+use super::{Activation, Mlp, NetworkConfig, SdfNetwork, forward_var};
 use nsr_autodiff::fused::{self, Dense, DenseStack, ReluMlp};
 use nsr_autodiff::ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use nsr_autodiff::{Tape, grad};
+use nsr_render::accel::{GridSettings, OccupancyGrid, SkippingSdf};
 use nsr_sdf::{Aabb, Points, Sdf, Vec3};
 use std::cell::RefCell;
 
@@ -32,6 +32,7 @@ thread_local! {
 /// parameter set).
 pub struct NeuralSdf {
     config: NetworkConfig,
+    mlp: Mlp,
     weights: Vec<Array2<f32>>,
     bounds: Aabb,
     /// The weights packed for the fused inference path (plain ReLU stacks only), so the tracer's many small
@@ -43,12 +44,12 @@ impl NeuralSdf {
     /// Freezes `net`. `bounds` is where its surface of interest lies (the tracer and marching cubes look only
     /// there): a network is not an exact distance, and outside its training region its zero set means nothing.
     pub fn new(net: &SdfNetwork, bounds: Aabb) -> Self {
-        let config = net.config.clone();
+        let (config, mlp) = (net.config.clone(), net.mlp.clone());
         let weights: Vec<Array2<f32>> = net.params.iter().map(|p| p.value().clone()).collect();
         let stack = (config.activation == Activation::Relu && config.skips.is_empty()).then(|| {
-            let mlp = super::relu_mlp(&weights, &config.skips);
-            let last = mlp.layers.len() - 1;
-            let layers: Vec<Dense<'_>> = mlp
+            let relu = mlp.relu_mlp(&weights);
+            let last = relu.layers.len() - 1;
+            let layers: Vec<Dense<'_>> = relu
                 .layers
                 .iter()
                 .enumerate()
@@ -56,7 +57,7 @@ impl NeuralSdf {
                 .collect();
             DenseStack::new(&layers)
         });
-        Self { config, weights, bounds, stack }
+        Self { config, mlp, weights, bounds, stack }
     }
 
     /// The network's shape.
@@ -82,7 +83,7 @@ impl NeuralSdf {
     }
 
     fn relu_mlp(&self) -> ReluMlp<'_> {
-        super::relu_mlp(&self.weights, &self.config.skips)
+        self.mlp.relu_mlp(&self.weights)
     }
 
     /// Distances of a plain ReLU stack through the fused inference path, inputs in this thread's buffers.

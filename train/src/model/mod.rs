@@ -3,9 +3,11 @@
 
 mod encoding;
 mod field;
+mod mlp;
 mod network;
 mod sincos;
 
 pub use encoding::Harmonic;
 pub use field::NeuralSdf;
-pub use network::{Activation, Init, NetworkConfig, SdfNetwork, bias_name, forward_var, relu_mlp, weight_name};
+pub use mlp::{Activation, Init, Mlp, bias_name, weight_name};
+pub use network::{NetworkConfig, SdfNetwork, forward_var};

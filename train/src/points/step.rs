@@ -7,7 +7,7 @@
 
 use super::losses::{LossWeights, Losses, eikonal_term, inter_term, losses_var, normal_term, sign};
 use crate::model::{Activation, Harmonic, SdfNetwork, forward_var};
-use nsr_autodiff::fused::{ReluMlp, RowCotangents, step};
+use nsr_autodiff::fused::{RowCotangents, step};
 use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, concatenate, s};
 use nsr_autodiff::{Tape, grad};
 use std::ops::Range;
@@ -80,7 +80,7 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
         n_r: n_r as f32,
         normals: normals.map(|n| n.reborrow()),
     };
-    let out = step(&relu_mlp(net), e_plain.view(), e_grad.view(), &cot, &mut grads);
+    let out = step(&net.relu_mlp(), e_plain.view(), e_grad.view(), &cot, &mut grads);
     for (p, g) in net.params.iter_mut().zip(grads) {
         *p.grad_mut() = g;
     }
@@ -164,11 +164,6 @@ fn row3(r: ArrayView1<'_, f32>) -> [f32; 3] {
     [r[0], r[1], r[2]]
 }
 
-/// The network's weights as the fused pass takes them.
-fn relu_mlp(net: &SdfNetwork) -> ReluMlp<'_> {
-    crate::model::relu_mlp(net.params.iter().map(|p| p.value()), &net.config.skips)
-}
-
 /// One step of the course's sphere pretraining, `mean (d(p) - (|p| - 1))^2` on `points`; returns the loss.
 pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
     let target: Vec<f32> = points.outer_iter().map(|p| p.dot(&p).sqrt() - 1.0).collect();
@@ -177,7 +172,7 @@ pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
         let e = net.config.encoding().encode(points);
         let none = e.slice(s![0..0, ..]);
         let mut grads: Vec<Array2<f32>> = net.params.iter().map(|p| Array2::zeros(p.value().dim())).collect();
-        let out = step(&relu_mlp(net), e.view(), none, &SphereTargets { target: &target, n }, &mut grads);
+        let out = step(&net.relu_mlp(), e.view(), none, &SphereTargets { target: &target, n }, &mut grads);
         for (p, g) in net.params.iter_mut().zip(grads) {
             *p.grad_mut() = g;
         }
