@@ -108,13 +108,19 @@ fn run(cli: &Cli) -> Result<()> {
     }
 }
 
+/// Exit code of a run stopped by bad input (a config, a file, a value).
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code of a training run that diverged (its last good checkpoint is kept).
+const EXIT_DIVERGED: u8 = 3;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            let diverged = matches!(e.downcast_ref(), Some(nsr_train::Error::Diverged { .. }));
+            ExitCode::from(if diverged { EXIT_DIVERGED } else { EXIT_BAD_INPUT })
         }
     }
 }

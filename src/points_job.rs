@@ -12,16 +12,16 @@ use std::path::Path;
 /// Trains the config and prints where everything went.
 pub fn run(cfg: PointsConfig, out: &Path) -> Result<()> {
     let s = train_points(&cfg, out)?;
-    let chamfer = match &s.chamfer {
+    let chamfer = match &s.outcome.chamfer {
         Some(c) => format!("Chamfer {:.5}", c.chamfer),
-        None if s.mesh_triangles == 0 => "no surface inside the box yet (empty mesh)".to_string(),
+        None if s.outcome.mesh_triangles == 0 => "no surface inside the box yet (empty mesh)".to_string(),
         None => "no held-out points".to_string(),
     };
     println!(
         "trained {} epochs ({} {} steps) in {:.1} s{}: loss {}, {chamfer} -> {}",
         s.epochs,
         s.steps,
-        s.step,
+        s.outcome.step,
         s.seconds,
         if s.stopped_by_time { " (stopped by training.max_seconds)" } else { "" },
         s.losses.map_or("n/a (no step taken)".to_string(), |l| format!("{:.5}", l.total)),

@@ -2,10 +2,9 @@
 
 use anyhow::{Context, Result, bail};
 use nalgebra::UnitQuaternion;
-use nsr_render::camera::{UpAxis, surround};
-use nsr_render::output::{to_rgb8, write_gif, write_png};
-use nsr_render::shade::shade_into;
-use nsr_render::{Shading, TraceImage, TraceSettings, rainbow, trace_into};
+use nsr_render::config::{CamerasSection, OutputSection, ShadingName, SphereTracingSection, Turntable};
+use nsr_render::rainbow;
+use nsr_render::turntable::{Stills, render_turntable, write_turntable};
 use nsr_sdf::primitives::{
     CappedCone, CappedCylinder, Capsule, Cuboid, Ellipsoid, Octahedron, Plane, RoundedBox, Sphere, Torus,
 };
@@ -26,12 +25,13 @@ pub struct RenderConfig {
     #[allow(dead_code)]
     kind: String,
     data: Data,
-    renderer: Renderer,
+    renderer: SphereTracingSection,
+    /// The turntable (SPEC section 2); defaults are the course's analytic renders.
     #[serde(default)]
-    cameras: Cameras,
+    cameras: CamerasSection,
     implicit_function: ImplicitFunction,
     #[serde(default)]
-    output: Output,
+    output: OutputSection,
     /// Accepted so the course's configs load; not used by sphere tracing.
     #[serde(default)]
     #[allow(dead_code)]
@@ -47,80 +47,6 @@ pub struct RenderConfig {
 struct Data {
     /// `[width, height]` in pixels.
     image_size: [usize; 2],
-}
-
-#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-enum RendererKind {
-    SphereTracing,
-}
-
-#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-enum ShadingName {
-    #[default]
-    Unlit,
-    Normals,
-    Lambert,
-    Phong,
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields)]
-struct Renderer {
-    #[serde(rename = "type")]
-    #[allow(dead_code)]
-    kind: RendererKind,
-    chunk_size: usize,
-    near: f32,
-    far: f32,
-    max_iters: u32,
-    #[serde(default = "default_eps")]
-    eps: f32,
-    #[serde(default)]
-    shading: ShadingName,
-}
-
-fn default_eps() -> f32 {
-    TraceSettings::default().eps
-}
-
-#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-enum Up {
-    Y,
-    Z,
-}
-
-/// The turntable (SPEC section 2); defaults are the course's analytic renders.
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields, default)]
-struct Cameras {
-    num_views: usize,
-    radius: f32,
-    focal: f32,
-    up: Up,
-}
-
-impl Default for Cameras {
-    fn default() -> Self {
-        Self { num_views: 20, radius: 3.0, focal: 1.0, up: Up::Z }
-    }
-}
-
-#[derive(Deserialize, Debug)]
-#[serde(deny_unknown_fields, default)]
-struct Output {
-    /// File stem: `<out>/<name>.gif` and `<out>/<name>/frame_NNN.png`.
-    name: String,
-    fps: u32,
-    png_frames: bool,
-}
-
-impl Default for Output {
-    fn default() -> Self {
-        Self { name: "part_1".into(), fps: 10, png_frames: true }
-    }
 }
 
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
@@ -323,42 +249,15 @@ fn build_model(cfg: &SdfConfig) -> Result<Model> {
     }
 }
 
-fn settings(r: &Renderer) -> Result<TraceSettings> {
-    let s = TraceSettings { near: r.near, far: r.far, max_iters: r.max_iters, eps: r.eps, batch_rays: r.chunk_size };
-    s.validate()?;
-    Ok(s)
-}
-
-fn shading(name: ShadingName) -> Shading {
-    match name {
-        ShadingName::Unlit => Shading::Unlit,
-        ShadingName::Normals => Shading::Normals,
-        ShadingName::Lambert => Shading::default_lambert(),
-        ShadingName::Phong => match Shading::default_lambert() {
-            Shading::Lambert { to_light, ambient } => {
-                Shading::Phong { to_light, ambient, specular: 0.4, shininess: 32.0 }
-            }
-            other => other,
-        },
-    }
-}
-
 /// Renders the turntable of `cfg` into `out`.
 pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
     let [w, h] = cfg.data.image_size;
     if w == 0 || h == 0 {
         bail!("key `data.image_size`: expected two integers > 0, got [{w}, {h}]");
     }
-    let settings = settings(&cfg.renderer)?;
+    let settings = cfg.renderer.settings()?;
     let model = build_model(&cfg.implicit_function.sdf)?;
-    let up = match cfg.cameras.up {
-        Up::Y => UpAxis::Y,
-        Up::Z => UpAxis::Z,
-    };
-    positive("cameras.radius", cfg.cameras.radius)?;
-    positive("cameras.focal", cfg.cameras.focal)?;
-    let cameras =
-        surround(cfg.cameras.num_views, cfg.cameras.radius, cfg.cameras.focal, up, w, h).context("key `cameras`")?;
+    let cameras = cfg.cameras.turntable(Turntable::ANALYTIC).cameras(w, h)?;
     let feature = &cfg.implicit_function.feature;
     let constant = Vec3::from(feature.val);
     let (sdf, center): (&dyn Sdf, Vec3) = match &model {
@@ -376,34 +275,21 @@ pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
         (Model::Composed(_), false) => &per_shape,
         (Model::Single { .. }, false) => &constant_fn,
     };
-    let light = shading(cfg.renderer.shading);
+    let shading = cfg.renderer.shading.unwrap_or(ShadingName::Unlit);
 
     let start = Instant::now();
-    let mut frame = TraceImage::new(cameras[0]);
-    let mut colors = vec![Vec3::zeros(); w * h];
-    let mut images = Vec::with_capacity(cameras.len());
-    let mut hits = 0usize;
-    for cam in &cameras {
-        trace_into(sdf, cam, &settings, &mut frame);
-        shade_into(&frame, &light, albedo, Vec3::zeros(), &mut colors);
-        hits += frame.hit_count();
-        images.push(to_rgb8(&colors, w, h));
-    }
+    let frames = render_turntable(sdf, &cameras, &settings, |c| shading.for_camera(c), albedo);
     let elapsed = start.elapsed();
 
-    let name = &cfg.output.name;
-    if cfg.output.png_frames {
-        for (k, img) in images.iter().enumerate() {
-            write_png(&out.join(name).join(format!("frame_{k:03}.png")), img)?;
-        }
-    }
-    let gif = out.join(format!("{name}.gif"));
-    write_gif(&gif, &images, cfg.output.fps)?;
+    let out_cfg = &cfg.output;
+    let gif = out.join(format!("{}.gif", out_cfg.name));
+    let stills = if out_cfg.png_frames { Stills::All } else { Stills::None };
+    write_turntable(&gif, &frames.images, out_cfg.fps, stills)?;
     println!(
         "rendered {} frames of {w}x{h} in {:.1} ms ({:.1}% of pixels hit) -> {}",
-        images.len(),
+        frames.images.len(),
         elapsed.as_secs_f64() * 1e3,
-        100.0 * hits as f64 / (images.len() * w * h) as f64,
+        100.0 * frames.hits as f64 / (frames.images.len() * w * h) as f64,
         gif.display()
     );
     Ok(())

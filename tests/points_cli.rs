@@ -159,7 +159,7 @@ fn killed_runs_resume_from_their_last_checkpoint() {
             );
         }
         let sidecar: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ckpt).unwrap()).unwrap();
-        let epoch = sidecar["epoch"].as_u64().unwrap();
+        let epoch = sidecar["training"]["epoch"].as_u64().unwrap();
         assert!(epoch >= last_epoch, "checkpoint went back from {last_epoch} to {epoch}");
         last_epoch = epoch;
     }
@@ -210,4 +210,52 @@ fn bad_clouds_and_settings_are_one_line_errors() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope"));
     std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_diverging_run_stops_with_exit_code_3_and_keeps_its_last_checkpoint() {
+    let dir = scratch("diverge");
+    sphere_cloud(&dir);
+    // Two good epochs leave a checkpoint at epoch 2.
+    let out = run(&small_args(&dir, &["training.num_epochs=2", "training.render_interval=0"]));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ckpt = dir.join("checkpoints/points/checkpoint.json");
+    let before = std::fs::read(&ckpt).unwrap();
+    // A learning rate of 1e3 on the 6 x 128 network overflows f32 within a few steps (each Adam step moves every
+    // weight by ~lr; six layers of products of such weights exceed 3e38).
+    let wide = ["implicit_function.n_layers_distance=6", "implicit_function.n_hidden_neurons_distance=128"];
+    let mut args = small_args(&dir, &["training.num_epochs=20", "training.render_interval=0", "training.resume=true"]);
+    args.extend(wide.iter().map(|s| s.to_string()));
+    // The checkpoint was written by the 2 x 32 network: resuming the wide one is refused, naming the mismatch.
+    let out = run(&[args.clone(), vec!["training.lr=1000".into()]].concat());
+    common::assert_one_line_error(&out, &args, &["was trained with network"]);
+    // So diverge the network the checkpoint holds (2 x 32 stays finite at 1e3, so 1e30 it is).
+    let args = small_args(&dir, &["training.num_epochs=20", "training.render_interval=0", "training.resume=true"]);
+    let out = run(&[args.clone(), vec!["training.lr=1e30".into()]].concat());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    let line = err.lines().last().unwrap();
+    assert!(line.contains(": loss term `") && line.contains("is kept"), "{err}");
+    // 400 training points in batches of 200: 4 steps in the 2 epochs before, so the resumed run counts on from 4.
+    let step: u64 = line.split("diverged at step ").nth(1).and_then(|r| r.split(':').next()).unwrap().parse().unwrap();
+    assert!(step > 4, "{line}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(std::fs::read(&ckpt).unwrap(), before, "the last good checkpoint is untouched");
+    // It still loads and resumes at a sane rate.
+    let out = run(&[args, vec!["training.num_epochs=3".into()]].concat());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("at epoch 2"), "{err}");
+    assert_eq!(summary(&dir)["epochs"], 3);
+
+    // Diverging before any checkpoint says so.
+    let fresh = scratch("diverge-fresh");
+    sphere_cloud(&fresh);
+    let mut args = small_args(&fresh, &["training.lr=1000"]);
+    args.extend(wide.iter().map(|s| s.to_string()));
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("training diverged at pretraining step") && err.contains("no checkpoint"), "{err}");
+    std::fs::remove_dir_all(dir).ok();
+    std::fs::remove_dir_all(fresh).ok();
 }

@@ -130,8 +130,9 @@ fn check_size(width: usize, height: usize) -> Result<()> {
     Ok(())
 }
 
-/// Which world axis is up for [`surround`] cameras.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which world axis is up for [`surround`] cameras (`y` or `z` in configs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum UpAxis {
     /// `(0, 1, 0)`: eyes at height 1 on a circle in the xz plane (the point-cloud results).
     Y,

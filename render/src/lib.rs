@@ -20,12 +20,14 @@
 
 pub mod accel;
 pub mod camera;
+pub mod config;
 mod error;
 pub mod mesh;
 pub mod output;
 pub mod shade;
 pub mod splat;
 pub mod tracer;
+pub mod turntable;
 mod zero;
 
 pub use camera::{Camera, Ray};

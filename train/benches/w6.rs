@@ -7,8 +7,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nsr_render::accel::GridSettings;
+use nsr_render::config::Turntable;
 use nsr_render::{TraceImage, TraceSettings, trace_into};
-use nsr_train::points::{cameras, load_field};
+use nsr_train::points::load_field;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -17,7 +18,7 @@ fn w6(c: &mut Criterion) {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bunny_points"));
     let (field, _) = load_field(&path).expect("the test network");
-    let cam = cameras(256, 256).expect("SPEC cameras")[0];
+    let cam = Turntable::POINT_CLOUD.cameras(256, 256).expect("SPEC cameras")[0];
     let settings = TraceSettings { max_iters: 64, ..TraceSettings::default() };
     let mut image = TraceImage::new(cam);
     let fast = field.skipping(GridSettings::default());

@@ -25,13 +25,15 @@ pub enum Error {
         /// What does not fit.
         problem: String,
     },
-    /// Training diverged: a loss or parameter became NaN or infinite.
-    #[error("training diverged at step {step}: the loss is {loss} (lower training.lr)")]
+    /// Training diverged: a loss term, gradient or parameter became NaN or infinite.
+    #[error("training diverged at {step}: {problem}; {kept}")]
     Diverged {
-        /// The step.
-        step: u64,
-        /// The loss value.
-        loss: f32,
+        /// Which step (`step 37`, `pretraining step 5`).
+        step: String,
+        /// What became non-finite.
+        problem: String,
+        /// What was kept on disk, and what to do.
+        kept: String,
     },
     /// Rendering or meshing failed.
     #[error(transparent)]

@@ -6,7 +6,9 @@
 #![warn(missing_docs)]
 
 pub mod checkpoint;
+pub mod config;
 pub mod data;
+pub mod driver;
 mod error;
 pub mod eval;
 pub mod model;
@@ -16,3 +18,7 @@ mod progress;
 pub use progress::Progress;
 
 pub use error::{Error, Result};
+
+/// The generator of a training run: PCG-32, whose 64-bit state and stream serialise to JSON exactly (Pcg64's u128
+/// do not), so a checkpoint resumes the same random stream.
+pub type RunRng = rand_pcg::Pcg32;

@@ -1,5 +1,5 @@
 //! Training progress: an `indicatif` bar with epoch, loss and steps per second on a terminal, plain log lines
-//! (one every few seconds) when the output is a file or a pipe. Shared by every training loop.
+//! (one every few seconds) when the output is a file or a pipe. The training driver's, so every task's.
 
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -38,17 +38,17 @@ impl Progress {
         (steps - self.steps_at_start) as f64 / self.started.elapsed().as_secs_f64().max(1e-9)
     }
 
-    /// After a step: updates the bar, or prints a line when one is due.
-    pub fn update(&mut self, epoch: u64, steps: u64, loss: f32) {
+    /// After a step: updates the bar with `message` (the loss), or prints a line when one is due.
+    pub fn update(&mut self, epoch: u64, steps: u64, message: &str) {
         let rate = self.rate(steps);
         match &self.bar {
             Some(bar) => {
                 bar.set_position(epoch);
-                bar.set_message(format!("loss {loss:.5} {rate:.1} it/s"));
+                bar.set_message(format!("{message} {rate:.1} it/s"));
             }
             None if self.last_line.elapsed() >= LOG_EVERY => {
                 self.last_line = Instant::now();
-                eprintln!("epoch {epoch}/{} step {steps} loss {loss:.5} {rate:.1} it/s", self.total_epochs);
+                eprintln!("epoch {epoch}/{} step {steps} {message} {rate:.1} it/s", self.total_epochs);
             }
             None => {}
         }

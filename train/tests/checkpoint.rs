@@ -3,7 +3,11 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use nsr_train::checkpoint::{Checkpoint, CheckpointError, SIDECAR, TensorMap, load_checkpoint, save_checkpoint};
+use nsr_train::RunRng;
+use nsr_train::checkpoint::{
+    AdamState, Checkpoint, CheckpointError, SIDECAR, TensorMap, TrainingState, load_checkpoint, save_checkpoint,
+};
+use rand::SeedableRng;
 use serde_json::json;
 
 /// The environment variable that turns `child_writes_checkpoints_forever` into a writer.
@@ -17,22 +21,21 @@ fn ckpt(epoch: u64, big: bool) -> Checkpoint {
     let mut weights = TensorMap::new();
     weights.insert("distance.layers.0.weight".into(), (vec![n / 2, 2], fill(0.0)));
     weights.insert("distance.layers.0.bias".into(), (vec![n], fill(0.5)));
-    let mut optimizer = TensorMap::new();
-    optimizer.insert("m.distance.layers.0.bias".into(), (vec![n], fill(0.25)));
+    let mut moments = TensorMap::new();
+    moments.insert("m.distance.layers.0.bias".into(), (vec![n], fill(0.25)));
+    let adam = AdamState { steps: epoch as u32 * 10, lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8 };
+    let rng = RunRng::seed_from_u64(epoch * 0x9e37_79b9);
     Checkpoint {
-        epoch,
-        config: json!({"seed": 7, "training": {"lr": 1e-4}}),
+        task: json!({"seed": 7, "training": {"lr": 1e-4}}),
         weights,
-        optimizer,
-        optimizer_state: json!({"step": epoch * 10, "beta1": 0.9}),
-        rng: json!({"state": format!("{:032x}", epoch * 0x9e37_79b9)}),
+        training: Some(TrainingState { epoch, steps: epoch * 10, pretrained: epoch > 2, adam, moments, rng }),
     }
 }
 
 /// A loaded checkpoint is exactly the one written for its epoch.
 fn assert_consistent(c: &Checkpoint) {
     let big = c.weights["distance.layers.0.bias"].1.len() > 6;
-    assert_eq!(*c, ckpt(c.epoch, big), "checkpoint of epoch {} differs from what was saved", c.epoch);
+    assert_eq!(*c, ckpt(c.epoch(), big), "checkpoint of epoch {} differs from what was saved", c.epoch());
 }
 
 #[test]
@@ -43,7 +46,7 @@ fn round_trip_and_overwrite() {
     // Saving the same epoch again, then a later one: the latest wins, old tensor files go.
     save_checkpoint(dir.path(), &ckpt(1, false)).unwrap();
     let side = save_checkpoint(dir.path(), &ckpt(2, false)).unwrap();
-    assert_eq!(load_checkpoint(&side).unwrap().epoch, 2);
+    assert_eq!(load_checkpoint(&side).unwrap().epoch(), 2);
     let files: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(files.len(), 3, "sidecar + weights + optimizer: {files:?}");
 }
@@ -84,7 +87,7 @@ fn damage_is_reported_naming_the_file() {
     std::fs::remove_file(&w).unwrap();
     assert!(matches!(load_checkpoint(dir.path()), Err(CheckpointError::Io { .. })));
 
-    std::fs::write(dir.path().join(SIDECAR), b"{\"format\": \"nsr-checkpoint\", \"version\": 1").unwrap();
+    std::fs::write(dir.path().join(SIDECAR), b"{\"format\": \"nsr-checkpoint\", \"version\": 2").unwrap();
     let e = load_checkpoint(dir.path()).unwrap_err();
     assert!(matches!(e, CheckpointError::Sidecar { .. }) && !e.to_string().contains('\n'), "{e}");
     assert!(matches!(load_checkpoint(&dir.path().join("absent")), Err(CheckpointError::Io { .. })));
@@ -145,9 +148,74 @@ fn sigkill_at_any_moment_leaves_the_last_complete_checkpoint() {
         let c = load_checkpoint(dir.path()).unwrap_or_else(|e| panic!("round {round}: {e}"));
         assert_consistent(&c);
         // And a new save over the debris works and cleans it up.
-        save_checkpoint(dir.path(), &ckpt(c.epoch + 1, false)).unwrap();
-        assert_eq!(load_checkpoint(dir.path()).unwrap().epoch, c.epoch + 1);
+        save_checkpoint(dir.path(), &ckpt(c.epoch() + 1, false)).unwrap();
+        assert_eq!(load_checkpoint(dir.path()).unwrap().epoch(), c.epoch() + 1);
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);
     }
     eprintln!("{torn} of {rounds} kills interrupted a tensor or sidecar write");
+}
+
+/// The sidecar of the checkpoint in `dir` rewritten by `edit`.
+fn edit_sidecar(dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let path = dir.join(SIDECAR);
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    edit(&mut v);
+    std::fs::write(&path, serde_json::to_vec_pretty(&v).unwrap()).unwrap();
+}
+
+/// A version-1 sidecar (as the points trainer wrote before the state was typed) over the tensor files of a
+/// version-2 save of `ckpt(epoch)`.
+fn as_version_1(dir: &Path, optimizer_state: serde_json::Value) {
+    edit_sidecar(dir, |v| {
+        let t = v["training"].take();
+        let mut config = v["task"].take();
+        config["pretrained"] = t["pretrained"].clone();
+        *v = json!({
+            "format": "nsr-checkpoint", "version": 1, "epoch": t["epoch"], "weights": v["weights"],
+            "optimizer": t["moments"], "optimizer_state": optimizer_state, "rng": t["rng"], "config": config,
+        });
+    });
+}
+
+#[test]
+fn version_1_sidecars_are_converted() {
+    let dir = tempfile::tempdir().unwrap();
+    let original = ckpt(4, false);
+    save_checkpoint(dir.path(), &original).unwrap();
+    as_version_1(dir.path(), json!({"adam_steps": 40, "lr": 1e-4, "steps_total": 40}));
+    // Version 1 stored no betas or eps: its Adam always ran with the defaults, which the conversion fills in.
+    assert_eq!(load_checkpoint(dir.path()).unwrap(), original);
+
+    // The committed test network is a version-1 weights-only export: it loads, without a training state.
+    let export = load_checkpoint(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bunny_points")).unwrap();
+    assert!(export.training.is_none() && export.weights.contains_key("layers.6.bias"));
+    assert!(export.task.get("pretrained").is_none(), "the flag moved out of the task's description");
+}
+
+#[test]
+fn mismatched_state_is_named_not_defaulted() {
+    let dir = tempfile::tempdir().unwrap();
+    save_checkpoint(dir.path(), &ckpt(4, false)).unwrap();
+    as_version_1(dir.path(), json!({"adam_steps": 40, "lr": 1e-4}));
+    let e = load_checkpoint(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("optimizer_state") && e.contains("steps_total") && !e.contains('\n'), "{e}");
+
+    save_checkpoint(dir.path(), &ckpt(5, false)).unwrap();
+    edit_sidecar(dir.path(), |v| v["training"]["adam"]["momentum"] = json!(0.5));
+    let e = load_checkpoint(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("unknown field `momentum`"), "{e}");
+
+    save_checkpoint(dir.path(), &ckpt(6, false)).unwrap();
+    edit_sidecar(dir.path(), |v| v["version"] = json!(3));
+    let e = load_checkpoint(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("version 3") && e.contains("reads 'nsr-checkpoint' 1 to 2"), "{e}");
+}
+
+#[test]
+fn weights_only_checkpoints_have_no_optimiser_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = Checkpoint { training: None, ..ckpt(1, false) };
+    save_checkpoint(dir.path(), &c).unwrap();
+    assert_eq!(load_checkpoint(dir.path()).unwrap(), c);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "sidecar + weights");
 }

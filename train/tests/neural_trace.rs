@@ -5,10 +5,11 @@
 use nsr_autodiff::Tape;
 use nsr_autodiff::ndarray::Array2;
 use nsr_render::accel::GridSettings;
+use nsr_render::config::Turntable;
 use nsr_render::{Camera, TraceImage, TraceSettings, trace};
 use nsr_sdf::{Points, Sdf, Vec3};
 use nsr_train::model::{NeuralSdf, forward_var};
-use nsr_train::points::{cameras, extract_mesh, load_field};
+use nsr_train::points::{extract_mesh, load_field};
 use std::path::PathBuf;
 
 fn bunny() -> NeuralSdf {
@@ -115,7 +116,7 @@ fn compare(name: &str, img: &TraceImage, reference: &[Option<f64>]) -> (usize, f
 #[test]
 fn hit_points_match_a_full_precision_reference() {
     let field = bunny();
-    let cam = cameras(64, 64).unwrap()[0];
+    let cam = Turntable::POINT_CLOUD.cameras(64, 64).unwrap()[0];
     let reference = reference_trace(&field, &cam, &subset());
     let hits = reference.iter().filter(|r| r.is_some()).count();
     assert!(hits > 20, "the view shows the bunny: {hits} reference hits of 256");
@@ -200,7 +201,7 @@ fn hit_mask_matches_the_mesh_silhouette() {
     let settings = TraceSettings::default();
     // All 20 turntable views: the rays that used to leave holes (grazing the surface where the network is flat
     // along them) are a handful per view, in different views.
-    for (view, cam) in cameras(64, 64).unwrap().into_iter().enumerate() {
+    for (view, cam) in Turntable::POINT_CLOUD.cameras(64, 64).unwrap().into_iter().enumerate() {
         let mesh_mask = silhouette(&cam, &mesh);
         let frac = |m: &[bool]| m.iter().filter(|&&b| b).count() as f64 / m.len() as f64;
         assert!(frac(&mesh_mask) > 0.02, "the view shows the bunny");

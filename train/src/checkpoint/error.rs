@@ -27,6 +27,14 @@ pub enum CheckpointError {
         /// What is wrong.
         problem: String,
     },
+    /// The checkpoint does not fit what it is loaded into (a missing or misshapen parameter or moment).
+    #[error("{}: {problem}", path.display())]
+    Mismatch {
+        /// The checkpoint.
+        path: PathBuf,
+        /// What does not fit.
+        problem: String,
+    },
     /// A tensor handed to `save` is inconsistent (shape against data) or holds NaN/Inf.
     #[error("tensor '{name}': {problem}")]
     BadTensor {

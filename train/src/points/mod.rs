@@ -1,20 +1,20 @@
 //! Fitting a neural SDF to a point cloud (the course's part 2): config, losses, batches, the training step (fused
-//! and on the tape), the training loop with checkpoints and resume, and the turntable renders.
+//! and on the tape), the task the training driver runs, and the previews.
 
 mod config;
 mod losses;
+mod previews;
 mod sampler;
 mod saved;
 mod step;
-mod trainer;
-mod turntable;
+mod task;
 
-pub use config::{DataConfig, ImplicitConfig, PointsConfig, RendererConfig, TrainingConfig};
+pub use config::{DataConfig, ImplicitConfig, PointsConfig};
 pub use losses::{INTER_SHARPNESS, LossWeights, Losses, losses_var};
 pub use sampler::{epoch_batches, gather, uniform_points};
-pub use saved::{SavedRun, load_field, to_tensors};
+pub use saved::{SavedRun, load_field};
 pub use step::{Batch, fused_applies, fused_step, pretrain_step, tape_step};
-pub use trainer::{
-    Clouds, SURFACE_PAD, Summary, TimelinePoint, extract_mesh, load_clouds, surface_bounds, train_points,
+pub use task::{
+    Clouds, PointsEvaluation, PointsOutcome, PointsTask, SURFACE_PAD, Summary, extract_mesh, load_clouds,
+    surface_bounds, train_points,
 };
-pub use turntable::{cameras, render_cloud, render_surface};

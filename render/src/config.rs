@@ -1,0 +1,223 @@
+//! The config sections every rendering job shares, in the course's key names: `renderer` (sphere tracing),
+//! `cameras` (the turntable) and `output` (file names). Each is defined once here, with one set of defaults and
+//! one validation, so the render job and every training task's previews read the same keys the same way.
+
+use crate::camera::{UpAxis, surround};
+use crate::{Camera, Error, Result, Shading, TraceSettings};
+use serde::{Deserialize, Serialize};
+
+/// `renderer.type` of a sphere-tracing section.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SphereTracingKind {
+    /// `sphere_tracing`.
+    SphereTracing,
+}
+
+/// `renderer.shading`: how traced hits become colours.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShadingName {
+    /// The albedo itself.
+    Unlit,
+    /// The normal as a colour.
+    Normals,
+    /// Diffuse under [`Shading::default_lambert`]'s key light.
+    Lambert,
+    /// That light plus a white highlight.
+    Phong,
+    /// Diffuse under a light at each camera, so every visible part is lit.
+    Headlight,
+}
+
+impl ShadingName {
+    /// The light model for a frame seen by `camera`.
+    pub fn for_camera(self, camera: &Camera) -> Shading {
+        let key = Shading::default_lambert();
+        match (self, key) {
+            (ShadingName::Unlit, _) => Shading::Unlit,
+            (ShadingName::Normals, _) => Shading::Normals,
+            (ShadingName::Lambert, _) => key,
+            (ShadingName::Phong, Shading::Lambert { to_light, ambient }) => {
+                Shading::Phong { to_light, ambient, specular: 0.4, shininess: 32.0 }
+            }
+            (ShadingName::Phong, _) => unreachable!("the key light is a Lambert light"),
+            (ShadingName::Headlight, _) => {
+                Shading::Lambert { to_light: -camera.ray(camera.width / 2, camera.height / 2).dir, ambient: 0.15 }
+            }
+        }
+    }
+}
+
+/// The `renderer` section of a sphere-tracing job.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereTracingSection {
+    /// `sphere_tracing`.
+    #[serde(rename = "type")]
+    pub kind: SphereTracingKind,
+    /// Most rays evaluated per batch call.
+    pub chunk_size: usize,
+    /// Start of the rays.
+    pub near: f32,
+    /// End of the rays.
+    pub far: f32,
+    /// Field evaluations per ray at most.
+    pub max_iters: u32,
+    /// Hit threshold.
+    #[serde(default = "default_eps")]
+    pub eps: f32,
+    /// The light model; absent, the job's own (the render job: `unlit`; training previews: `headlight`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shading: Option<ShadingName>,
+}
+
+fn default_eps() -> f32 {
+    TraceSettings::default().eps
+}
+
+impl SphereTracingSection {
+    /// The tracer's settings, checked (the one place they are built from a config).
+    pub fn settings(&self) -> Result<TraceSettings> {
+        let s = TraceSettings {
+            near: self.near,
+            far: self.far,
+            max_iters: self.max_iters,
+            eps: self.eps,
+            batch_rays: self.chunk_size,
+        };
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+/// A turntable (SPEC section 2): `views` cameras on a circle of `radius` around the origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Turntable {
+    /// Frames.
+    pub views: usize,
+    /// Distance of the eyes from the up axis.
+    pub radius: f32,
+    /// Focal length in NDC units (the image half-width spans `tan(half-FOV) = 1 / focal`).
+    pub focal: f32,
+    /// Which world axis is up.
+    pub up: UpAxis,
+}
+
+impl Turntable {
+    /// The course's analytic renders: R = 3, f = 1, up z.
+    pub const ANALYTIC: Turntable = Turntable { views: 20, radius: 3.0, focal: 1.0, up: UpAxis::Z };
+    /// Point-cloud results: R = 3, f = 2, up y.
+    pub const POINT_CLOUD: Turntable = Turntable { views: 20, radius: 3.0, focal: 2.0, up: UpAxis::Y };
+    /// VolSDF results: R = 4, f = 2, up z.
+    pub const VOLUME: Turntable = Turntable { views: 20, radius: 4.0, focal: 2.0, up: UpAxis::Z };
+
+    /// The cameras for `width x height` frames, checking the section's values (naming their `cameras.` keys).
+    pub fn cameras(&self, width: usize, height: usize) -> Result<Vec<Camera>> {
+        let positive = |key, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::Setting { key, expected: format!("a finite number > 0, got {v}") })
+            }
+        };
+        positive("cameras.radius", self.radius)?;
+        positive("cameras.focal", self.focal)?;
+        if self.views == 0 {
+            return Err(Error::Setting { key: "cameras.num_views", expected: "at least 1 frame".into() });
+        }
+        surround(self.views, self.radius, self.focal, self.up, width, height)
+    }
+}
+
+/// The `cameras` section: every key optional, the job's SPEC turntable filling the gaps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CamerasSection {
+    /// Frames.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub num_views: Option<usize>,
+    /// Distance of the eyes from the up axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f32>,
+    /// Focal length in NDC units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focal: Option<f32>,
+    /// `y` or `z`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<UpAxis>,
+}
+
+impl CamerasSection {
+    /// The turntable: the section's values over the job's `defaults`.
+    pub fn turntable(&self, defaults: Turntable) -> Turntable {
+        Turntable {
+            views: self.num_views.unwrap_or(defaults.views),
+            radius: self.radius.unwrap_or(defaults.radius),
+            focal: self.focal.unwrap_or(defaults.focal),
+            up: self.up.unwrap_or(defaults.up),
+        }
+    }
+}
+
+/// The `output` section of a render job: `<out>/<name>.gif` and `<out>/<name>/frame_NNN.png`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    /// File stem.
+    pub name: String,
+    /// GIF frames per second.
+    pub fps: u32,
+    /// Whether every frame is also written as PNG.
+    pub png_frames: bool,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self { name: "part_1".into(), fps: 10, png_frames: true }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cameras_fill_gaps_from_the_job_and_name_bad_keys() {
+        let s = CamerasSection { focal: Some(1.5), ..Default::default() };
+        let t = s.turntable(Turntable::POINT_CLOUD);
+        assert_eq!((t.views, t.radius, t.focal, t.up), (20, 3.0, 1.5, UpAxis::Y));
+        assert_eq!(t.cameras(8, 8).unwrap().len(), 20);
+        let bad = Turntable { radius: -1.0, ..t }.cameras(8, 8).unwrap_err().to_string();
+        assert!(bad.contains("cameras.radius"), "{bad}");
+        let none = Turntable { views: 0, ..t }.cameras(8, 8).unwrap_err().to_string();
+        assert!(none.contains("cameras.num_views"), "{none}");
+    }
+
+    #[test]
+    fn renderer_settings_are_validated_once() {
+        let mut r = SphereTracingSection {
+            kind: SphereTracingKind::SphereTracing,
+            chunk_size: 8192,
+            near: 0.0,
+            far: 5.0,
+            max_iters: 64,
+            eps: default_eps(),
+            shading: None,
+        };
+        assert_eq!(r.settings().unwrap(), TraceSettings::default());
+        r.far = 0.0;
+        assert!(r.settings().unwrap_err().to_string().contains("renderer.far"));
+    }
+
+    #[test]
+    fn headlight_lights_what_the_camera_sees() {
+        let cam =
+            Camera::look_at(nsr_sdf::Vec3::new(0.0, -3.0, 0.0), nsr_sdf::Vec3::zeros(), nsr_sdf::Vec3::z(), 1.0, 9, 9)
+                .unwrap();
+        match ShadingName::Headlight.for_camera(&cam) {
+            Shading::Lambert { to_light, .. } => assert!((to_light - nsr_sdf::Vec3::new(0.0, -1.0, 0.0)).norm() < 1e-6),
+            other => panic!("{other:?}"),
+        }
+    }
+}

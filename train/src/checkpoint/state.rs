@@ -1,0 +1,52 @@
+//! What a checkpoint holds besides the weights, as typed structures: where training stands, the optimiser's state
+//! and the random generator's. Every structure refuses unknown fields, so a sidecar written by another version
+//! fails with the field's name instead of resuming with silent defaults.
+
+use super::TensorMap;
+use crate::RunRng;
+use serde::{Deserialize, Serialize};
+
+/// Everything a run needs to continue exactly where it stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainingState {
+    /// Epochs completed.
+    pub epoch: u64,
+    /// Optimisation steps taken (pretraining excluded).
+    pub steps: u64,
+    /// Whether pretraining has finished.
+    pub pretrained: bool,
+    /// The optimiser.
+    pub adam: AdamState,
+    /// Adam's moment estimates by name: `m.<param>` and `v.<param>` (none before its first step).
+    pub moments: TensorMap,
+    /// The run's generator, as it stood.
+    pub rng: RunRng,
+}
+
+/// Adam's scalars (its moments are tensors, stored beside the weights).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdamState {
+    /// Steps taken (the bias correction's `t`).
+    pub steps: u32,
+    /// Learning rate at the time of the save (the schedule's position is the epoch).
+    pub lr: f32,
+    /// First-moment decay.
+    pub beta1: f32,
+    /// Second-moment decay.
+    pub beta2: f32,
+    /// Denominator guard.
+    pub eps: f32,
+}
+
+/// The sidecar's record of a [`TrainingState`] (its moments are a tensor file).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct TrainingRecord {
+    pub epoch: u64,
+    pub steps: u64,
+    pub pretrained: bool,
+    pub adam: AdamState,
+    pub moments: super::store::FileRef,
+    pub rng: RunRng,
+}

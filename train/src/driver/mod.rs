@@ -1,0 +1,270 @@
+//! The training driver every task runs under: a task supplies its batches, its loss and gradients, its
+//! evaluation and its pictures ([`Task`]); the driver owns everything else, the same for all of them.
+//!
+//! The flow, top to bottom in [`train`]: resume from the checkpoint folder (when `training.resume` and one is
+//! there), pretraining (`training.pretrain_iters` steps of the task's own, once per run), then epochs of steps
+//! with the learning-rate schedule, the evaluation timeline (`training.eval_at_seconds`, the clock paused while
+//! it measures), `training.max_seconds`, checkpoints every `training.checkpoint_interval` epochs and renders every
+//! `training.render_interval`, the progress bar; at the end a checkpoint, the task's final outputs and the summary
+//! JSON. After every step the loss terms, the gradients and (after the optimiser's update) the parameters are
+//! checked: anything NaN or infinite stops the run with [`Error::Diverged`], naming the step and what broke,
+//! before any checkpoint could be written from it, so the last good checkpoint stays in place.
+
+mod clock;
+
+use crate::checkpoint::{
+    Checkpoint, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params, param_tensors, restore_adam,
+    save_checkpoint,
+};
+use crate::config::TrainingConfig;
+use crate::progress::Progress;
+use crate::{Error, Result, RunRng};
+use clock::TrainingClock;
+use nsr_autodiff::ParamSet;
+use nsr_autodiff::optim::Adam;
+use serde::Serialize;
+use std::fmt::Display;
+use std::path::{Path, PathBuf};
+
+/// A training task as the driver runs it.
+pub trait Task {
+    /// One step's loss terms.
+    type Losses: LossTerms;
+    /// A measurement of the model at one moment (an entry of the summary's timeline).
+    type Evaluation: Serialize + Display;
+    /// What the finished run produced (meshes, metrics), flattened into the summary.
+    type Outcome: Serialize;
+
+    /// The task's name: the progress bar's label and the default checkpoint folder's (`<out>/checkpoints/<name>`).
+    fn name(&self) -> &'static str;
+    /// The parameters the optimiser updates.
+    fn params(&self) -> &ParamSet<f32>;
+    /// The same, for the update.
+    fn params_mut(&mut self) -> &mut ParamSet<f32>;
+    /// The task's part of a checkpoint: its config and what a reader needs to use the weights.
+    fn describe(&self) -> serde_json::Value;
+    /// Whether a checkpoint written with `saved` (its [`Task::describe`]) can continue as this run.
+    fn check_resume(&self, saved: &serde_json::Value, path: &Path) -> Result<()>;
+    /// Starts an epoch: draws what the epoch needs from `rng` and returns its number of steps.
+    fn begin_epoch(&mut self, rng: &mut RunRng) -> usize;
+    /// One optimisation step: a batch, the loss, and its gradients left in the parameters.
+    fn step(&mut self, rng: &mut RunRng) -> Self::Losses;
+    /// One step of pretraining (gradients in the parameters); returns its loss.
+    fn pretrain_step(&mut self, rng: &mut RunRng) -> f32;
+    /// Measures the model now (none when the task has nothing to measure against).
+    fn evaluate(&mut self) -> Result<Option<Self::Evaluation>>;
+    /// Writes the previews of the model now; returns the file to name in the log.
+    fn render(&mut self) -> Result<PathBuf>;
+    /// Writes the final outputs of the finished run.
+    fn finish(&mut self) -> Result<Self::Outcome>;
+}
+
+/// A step's loss terms, as the summary stores them and the divergence check reads them.
+pub trait LossTerms: Serialize + Copy {
+    /// The minimised total.
+    fn total(&self) -> f32;
+    /// Every term by name (the total included), in the order to check them.
+    fn terms(&self) -> Vec<(&'static str, f32)>;
+    /// What the progress bar shows.
+    fn message(&self) -> String {
+        format!("loss {:.5}", self.total())
+    }
+}
+
+/// What a finished run reports (written as the summary JSON).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary<L, E, O> {
+    /// Epochs completed (including those of an earlier run that this one resumed).
+    pub epochs: u64,
+    /// Optimisation steps taken, pretraining excluded.
+    pub steps: u64,
+    /// Wall time of this process's training, seconds (evaluations excluded).
+    pub seconds: f64,
+    /// Whether `training.max_seconds` ended the run.
+    pub stopped_by_time: bool,
+    /// The last step's losses (none when this process took no step, e.g. a resumed run already at its end).
+    pub losses: Option<L>,
+    /// The measurements at `training.eval_at_seconds`.
+    pub timeline: Vec<TimelinePoint<E>>,
+    /// The task's final outputs.
+    #[serde(flatten)]
+    pub outcome: O,
+}
+
+/// The summary of a run of task `T`.
+pub type TaskSummary<T> = Summary<<T as Task>::Losses, <T as Task>::Evaluation, <T as Task>::Outcome>;
+
+/// One measurement of the timeline.
+#[derive(Clone, Debug, Serialize)]
+pub struct TimelinePoint<E> {
+    /// Training seconds so far (evaluations excluded).
+    pub seconds: f64,
+    /// Steps so far.
+    pub steps: u64,
+    /// What was measured.
+    #[serde(flatten)]
+    pub evaluation: E,
+}
+
+/// Where a run keeps its checkpoints and writes its summary.
+pub struct RunFiles {
+    /// The checkpoint folder.
+    pub checkpoints: PathBuf,
+    /// The summary JSON.
+    pub summary: PathBuf,
+}
+
+/// Trains `task` under `cfg` with the generator `rng` (already used for the task's initialisation), resuming
+/// from `files.checkpoints` when `cfg.resume` says so.
+pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files: &RunFiles) -> Result<TaskSummary<T>> {
+    let dir = &files.checkpoints;
+    let mut adam = Adam::new(cfg.lr);
+    let (mut epoch, mut steps, mut pretrained) = (0u64, 0u64, cfg.pretrain_iters == 0);
+    let mut saved_any = false;
+    if cfg.resume && has_checkpoint(dir) {
+        let ckpt = load_checkpoint(dir)?;
+        task.check_resume(&ckpt.task, dir)?;
+        let state = ckpt.training.ok_or_else(|| Error::Incompatible {
+            path: dir.clone(),
+            problem: "a weights-only checkpoint (no optimiser or generator state) cannot be resumed".into(),
+        })?;
+        load_params(task.params_mut(), &ckpt.weights, dir)?;
+        adam = restore_adam(&state.adam, &state.moments, task.params(), dir)?;
+        (epoch, steps, pretrained, rng) = (state.epoch, state.steps, state.pretrained, state.rng);
+        saved_any = true;
+        eprintln!("resuming from {} at epoch {epoch}", dir.display());
+    }
+    let diverged = |step: String, problem: String, saved_any: bool| Error::Diverged {
+        step,
+        problem,
+        kept: if saved_any {
+            format!(
+                "the last checkpoint in {} is kept (lower training.lr, then resume with training.resume=true)",
+                dir.display()
+            )
+        } else {
+            "no checkpoint was written before it (lower training.lr and run again)".into()
+        },
+    };
+
+    if !pretrained {
+        let mut pre = Adam::new(cfg.lr);
+        for k in 0..cfg.pretrain_iters {
+            let loss = task.pretrain_step(&mut rng);
+            let at = || format!("pretraining step {}", k + 1);
+            if let Some(problem) = non_finite(&[("pretraining", loss)], task.params(), Check::Gradients) {
+                return Err(diverged(at(), problem, saved_any));
+            }
+            pre.step(task.params_mut());
+            if let Some(problem) = non_finite(&[], task.params(), Check::Values) {
+                return Err(diverged(at(), problem, saved_any));
+            }
+        }
+        pretrained = true;
+        save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+        saved_any = true;
+    }
+
+    let mut clock = TrainingClock::new();
+    let mut marks = cfg.eval_at_seconds.clone();
+    marks.sort_by(f64::total_cmp);
+    let mut marks = marks.into_iter().peekable();
+    let mut timeline = Vec::new();
+    let mut progress = Progress::new(task.name(), epoch, cfg.num_epochs, steps);
+    let mut losses: Option<T::Losses> = None;
+    let mut stopped_by_time = false;
+    while epoch < cfg.num_epochs {
+        adam.lr = cfg.lr_at(epoch);
+        for _ in 0..task.begin_epoch(&mut rng) {
+            let l = task.step(&mut rng);
+            let at = || format!("step {}", steps + 1);
+            if let Some(problem) = non_finite(&l.terms(), task.params(), Check::Gradients) {
+                return Err(diverged(at(), problem, saved_any));
+            }
+            adam.step(task.params_mut());
+            if let Some(problem) = non_finite(&[], task.params(), Check::Values) {
+                return Err(diverged(at(), problem, saved_any));
+            }
+            steps += 1;
+            progress.update(epoch, steps, &l.message());
+            losses = Some(l);
+            if let Some(&mark) = marks.peek()
+                && clock.seconds() >= mark
+            {
+                marks.next();
+                // The evaluation is not training: the clock stops while it runs.
+                clock.pause();
+                if let Some(evaluation) = task.evaluate()? {
+                    progress.println(&format!("{:.0} s, step {steps}: {evaluation}", clock.seconds()));
+                    timeline.push(TimelinePoint { seconds: clock.seconds(), steps, evaluation });
+                }
+                clock.resume();
+            }
+            if cfg.max_seconds.is_some_and(|s| clock.seconds() >= s) {
+                stopped_by_time = true;
+                break;
+            }
+        }
+        epoch += 1;
+        if stopped_by_time {
+            break;
+        }
+        if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
+            save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+            saved_any = true;
+        }
+        if cfg.render_interval > 0 && epoch.is_multiple_of(cfg.render_interval) && epoch < cfg.num_epochs {
+            let file = task.render()?;
+            let loss = losses.map_or("no step yet".into(), |l| l.message());
+            progress.println(&format!("epoch {epoch}: {loss}, rendered {}", file.display()));
+        }
+    }
+    progress.finish();
+    let seconds = clock.seconds();
+    save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+    let summary = Summary { epochs: epoch, steps, seconds, stopped_by_time, losses, timeline, outcome: task.finish()? };
+    let json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
+    std::fs::write(&files.summary, json).map_err(|source| Error::Io { path: files.summary.clone(), source })?;
+    Ok(summary)
+}
+
+/// What [`non_finite`] checks of the parameters.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Check {
+    /// Their accumulated gradients (after a step computed them).
+    Gradients,
+    /// Their values (after the optimiser moved them).
+    Values,
+}
+
+/// The first non-finite loss term, gradient or parameter, described in words.
+fn non_finite(terms: &[(&str, f32)], params: &ParamSet<f32>, check: Check) -> Option<String> {
+    if let Some((name, v)) = terms.iter().find(|(_, v)| !v.is_finite()) {
+        return Some(format!("loss term `{name}` is {v}"));
+    }
+    params.iter().find_map(|p| {
+        let (what, values) = match check {
+            Check::Gradients => ("the gradient of", p.grad()),
+            Check::Values => ("parameter", p.value()),
+        };
+        let bad = values.iter().find(|v| !v.is_finite())?;
+        Some(format!("{what} `{}` holds {bad}", p.name()))
+    })
+}
+
+/// Writes the run's checkpoint.
+fn save<T: Task>(
+    dir: &Path,
+    task: &T,
+    adam: &Adam<f32>,
+    rng: &RunRng,
+    epoch: u64,
+    steps: u64,
+    pretrained: bool,
+) -> Result<()> {
+    let (adam, moments) = adam_state(adam, task.params());
+    let training = TrainingState { epoch, steps, pretrained, adam, moments, rng: rng.clone() };
+    let ckpt = Checkpoint { task: task.describe(), weights: param_tensors(task.params()), training: Some(training) };
+    save_checkpoint(dir, &ckpt)?;
+    Ok(())
+}
