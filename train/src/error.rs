@@ -11,7 +11,7 @@ pub enum Error {
         /// What was expected (and what was given).
         expected: String,
     },
-    /// A point cloud could not be read.
+    /// A point cloud or posed dataset could not be read.
     #[error(transparent)]
     Data(#[from] crate::data::DataError),
     /// A checkpoint could not be written or read.
