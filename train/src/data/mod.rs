@@ -1,5 +1,6 @@
 //! Point clouds for fitting neural SDFs: reading `.npz`/`.npy`, `.ply` and `.xyz` files,
-//! validation, centring and the assignment's even/odd split.
+//! validation, centring and the assignment's even/odd split; and, in [`posed`], posed images for
+//! training on views.
 //!
 //! [`load_point_cloud`] reads and checks a file into a [`PointCloud`]; every failure is a
 //! [`DataError`] that prints as one line naming the file and the problem.
@@ -24,6 +25,7 @@ mod load;
 pub mod npy;
 mod npz;
 mod ply;
+pub mod posed;
 mod xyz;
 
 pub use cloud::PointCloud;
