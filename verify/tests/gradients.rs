@@ -1,6 +1,7 @@
 //! Gradient checks of the autodiff crate: every op's backward rule (and the backward rule of
-//! its backward rule) against central finite differences in f64, and the `points` training loss
-//! end to end (SPEC section 1: surface + 0.1 inter + 0.02 eikonal).
+//! its backward rule) against central finite differences in f64, and the shipped `points` training
+//! loss end to end (`nsr_train::points::loss_var`: the shipped encoding, network and SPEC section 1
+//! losses, surface + 0.1 inter + 0.02 eikonal, plus the normal term).
 //!
 //! Error measure: `|a - f| / max(|a|, |f|, FLOOR)` with `FLOOR = 1e-3`. Central differences with
 //! step h have truncation error `h^2/6 |L'''|` and rounding error about `eps |L| / h`
@@ -10,6 +11,8 @@
 
 use nsr_autodiff::ndarray::{Array2, array};
 use nsr_autodiff::{Real, Tape, Var, concat, grad, where_};
+use nsr_train::model::{Activation, NetworkConfig};
+use nsr_train::points::{Batch, LossWeights, loss_var};
 
 /// Issue 3's acceptance bar for f64 gradients against finite differences.
 const TOL: f64 = 1e-6;
@@ -301,132 +304,100 @@ fn fused_linear_layer_and_relu_grad() {
     check("relu_grad", &|v: &[Var<f64>]| v[0].relu_grad(&v[1]).square(), vec![g, x], true);
 }
 
-/// The `points` model: harmonic encoding (4 frequencies, input kept) -> hidden layers -> linear 1.
-#[derive(Clone, Copy)]
-enum Act {
-    Relu,
-    Softplus(f64),
+/// The shipped `points` network: its harmonic encoding (4 frequencies) and MLP, here 3 hidden layers of 12 with
+/// the encoding appended at layer 2, so the skip path is checked too.
+fn network(activation: Activation) -> NetworkConfig {
+    NetworkConfig { harmonic_freqs: 4, hidden_layers: 3, hidden_width: 12, skips: vec![2], activation }
 }
 
-fn encode<T: Real>(x: &Var<T>, freqs: usize) -> Var<T> {
-    let mut parts = vec![x.clone()];
-    for k in 0..freqs {
-        let s = x.scale(T::from_f64((1u64 << k) as f64));
-        parts.push(s.sin());
-        parts.push(s.cos());
-    }
-    let refs: Vec<&Var<T>> = parts.iter().collect();
-    concat(&refs, 1)
-}
-
-fn mlp<T: Real>(x: &Var<T>, params: &[Var<T>], act: Act, preacts: &mut Vec<Array2<T>>) -> Var<T> {
-    let mut h = encode(x, 4);
-    let layers = params.len() / 2;
-    for l in 0..layers {
-        let z = h.matmul(&params[2 * l]).add(&params[2 * l + 1]);
-        if l + 1 == layers {
-            return z;
-        }
-        preacts.push(z.value().clone());
-        h = match act {
-            Act::Relu => z.relu(),
-            Act::Softplus(beta) => z.softplus(T::from_f64(beta)),
-        };
-    }
-    unreachable!("at least one layer")
-}
-
-struct Batch<T> {
-    surface: Array2<T>,
-    inter: Array2<T>,
-    eikonal: Array2<T>,
-}
-
-/// Loss of SPEC section 1: mean|d(surface)| + 0.1 mean(exp(-100 |d(inter)|)) +
-/// 0.02 mean(| |grad_x d(eikonal)| - 1 |). Also returns the quantities whose kinks FD must avoid.
-fn points_loss<T: Real>(tape: &Tape<T>, params: &[Var<T>], batch: &Batch<T>, act: Act) -> (Var<T>, Vec<T>) {
-    let mut pre = Vec::new();
-    let d_surf = mlp(&tape.constant(batch.surface.clone()), params, act, &mut pre);
-    let d_inter = mlp(&tape.constant(batch.inter.clone()), params, act, &mut pre);
-    let xe = tape.var(batch.eikonal.clone());
-    let d_eik = mlp(&xe, params, act, &mut pre);
-    let [g] = grad(&[&d_eik.sum()], &[&xe], true).unwrap().try_into().unwrap();
-    let gn = g.norm(1).shift(-T::one());
-    let loss = d_surf
-        .abs()
-        .mean()
-        .add(&d_inter.abs().scale(T::from_f64(-100.0)).exp().mean().scale(T::from_f64(0.1)))
-        .add(&gn.abs().mean().scale(T::from_f64(0.02)));
-    let mut kinks: Vec<T> = pre.iter().flat_map(|z| z.iter().copied()).collect();
-    kinks.extend(d_surf.value().iter().chain(d_inter.value()).chain(gn.value()).copied());
-    (loss, kinks)
-}
-
-fn make_model(rng: &mut Rng, widths: &[usize]) -> Vec<Array2<f64>> {
+/// Weights for `cfg` in layer order, Kaiming-uniform so activations stay O(1) through the layers.
+fn make_weights(rng: &mut Rng, cfg: &NetworkConfig) -> Vec<Array2<f64>> {
     let mut params = Vec::new();
-    for w in widths.windows(2) {
-        // Kaiming-uniform scale keeps activations O(1) through the layers.
-        let bound = (6.0 / w[0] as f64).sqrt();
-        params.push(rng.array((w[0], w[1]), -bound, bound));
-        params.push(rng.array((1, w[1]), -0.1, 0.1));
+    for (fan_in, fan_out) in cfg.mlp().layer_shapes() {
+        let bound = (6.0 / fan_in as f64).sqrt();
+        params.push(rng.array((fan_in, fan_out), -bound, bound));
+        params.push(rng.array((1, fan_out), -0.1, 0.1));
     }
     params
 }
 
-fn make_batch(rng: &mut Rng, n: usize) -> Batch<f64> {
-    Batch {
-        surface: rng.array((n, 3), -1.0, 1.0),
-        inter: rng.array((n, 3), -4.0, 4.0),
-        eikonal: rng.array((n, 3), -4.0, 4.0),
-    }
+/// Cloud points, their unit normals and random points in the SPEC bounds.
+struct Fixture {
+    surface: Array2<f64>,
+    normals: Array2<f64>,
+    random: Array2<f64>,
 }
 
-fn loss_value(params: &[Array2<f64>], batch: &Batch<f64>, act: Act) -> f64 {
+fn make_fixture(rng: &mut Rng, n: usize) -> Fixture {
+    let mut normals = rng.array((n, 3), -1.0, 1.0);
+    for mut r in normals.rows_mut() {
+        let len = r.dot(&r).sqrt();
+        r.mapv_inplace(|v| v / len);
+    }
+    Fixture { surface: rng.array((n, 3), -1.0, 1.0), normals, random: rng.array((n, 3), -4.0, 4.0) }
+}
+
+/// The shipped loss (`nsr_train::points::loss_var`, what `tape_step` trains with) at `weights`, with the tape
+/// and the weights' leaves on it.
+fn shipped_loss<T: Real>(
+    cfg: &NetworkConfig,
+    weights: &[Array2<T>],
+    f: &Fixture,
+    lw: &LossWeights,
+) -> (Tape<T>, Vec<Var<T>>, Var<T>) {
     let tape = Tape::new();
-    let vars: Vec<_> = params.iter().map(|p| tape.var(p.clone())).collect();
-    points_loss(&tape, &vars, batch, act).0.item()
+    let vars: Vec<_> = weights.iter().map(|p| tape.var(p.clone())).collect();
+    let (surface, normals, random) = (cast::<T>(&f.surface), cast::<T>(&f.normals), cast::<T>(&f.random));
+    let batch = Batch { surface: surface.view(), normals: Some(normals.view()), random: random.view() };
+    let (loss, _) = loss_var(cfg, &vars, &batch, lw);
+    (tape, vars, loss)
+}
+
+fn loss_value(cfg: &NetworkConfig, weights: &[Array2<f64>], f: &Fixture, lw: &LossWeights) -> f64 {
+    shipped_loss(cfg, weights, f, lw).2.item()
 }
 
 fn cast<T: Real>(a: &Array2<f64>) -> Array2<T> {
     a.mapv(T::from_f64)
 }
 
-fn check_points_loss(act: Act, seed: u64) {
+fn check_points_loss(activation: Activation, seed: u64) {
     let mut rng = Rng(seed);
-    // 27 = 3 + 2 * 3 * 4 encoded inputs; 3 hidden layers as issue 3 asks.
-    let params = make_model(&mut rng, &[27, 12, 12, 12, 1]);
-    let batch = make_batch(&mut rng, 6);
-    let tape = Tape::new();
-    let vars: Vec<_> = params.iter().map(|p| tape.var(p.clone())).collect();
-    let (loss, kinks) = points_loss(&tape, &vars, &batch, act);
-    // FD perturbs a weight by h = 1e-6, moving any preactivation by at most h * |input| (< 1e-5
-    // here); a margin of 1e-4 guarantees no stencil crosses a ReLU or |.| kink.
-    let margin = kinks.iter().fold(f64::INFINITY, |m, v| m.min(v.abs()));
-    assert!(margin > 1e-4, "fixture too close to a kink ({margin:e}); FD would be invalid");
+    let cfg = network(activation);
+    let weights = make_weights(&mut rng, &cfg);
+    let fixture = make_fixture(&mut rng, 6);
+    // SPEC weights, and a normal term so every loss term the shipped code has is differentiated.
+    let lw = LossWeights { inter: 0.1, eikonal: 0.02, normal: 0.05 };
+    let (_tape, vars, loss) = shipped_loss(&cfg, &weights, &fixture, &lw);
     let refs: Vec<&Var<f64>> = vars.iter().collect();
     let grads: Vec<_> = grad(&[&loss], &refs, false).unwrap().iter().map(|g| g.value().clone()).collect();
 
+    // Central differences at h and 2h. Away from the loss's kinks (ReLU, |.|) both have truncation error
+    // ~h^2 |L'''| and rounding error ~eps |L| / h, ~1e-10 here, so they agree to ~1e-9; a stencil that crosses a
+    // kink breaks that agreement by the slope's jump, so `spread` below vouches for the fixture.
     let h = 1e-6;
-    let mut worst: f64 = 0.0;
+    let fd = |k: usize, r: usize, c: usize, h: f64| {
+        let (mut plus, mut minus) = (weights.clone(), weights.clone());
+        plus[k][[r, c]] += h;
+        minus[k][[r, c]] -= h;
+        (loss_value(&cfg, &plus, &fixture, &lw) - loss_value(&cfg, &minus, &fixture, &lw)) / (2.0 * h)
+    };
+    let (mut worst, mut spread): (f64, f64) = (0.0, 0.0);
     for (k, g) in grads.iter().enumerate() {
         for idx in 0..g.len() {
             let (r, c) = (idx / g.ncols(), idx % g.ncols());
-            let mut plus = params.clone();
-            let mut minus = params.clone();
-            plus[k][[r, c]] += h;
-            minus[k][[r, c]] -= h;
-            let fd = (loss_value(&plus, &batch, act) - loss_value(&minus, &batch, act)) / (2.0 * h);
-            worst = worst.max(rel_err(g[[r, c]], fd));
+            let (a, b) = (fd(k, r, c, h), fd(k, r, c, 2.0 * h));
+            spread = spread.max((a - b).abs());
+            worst = worst.max(rel_err(g[[r, c]], a));
         }
     }
+    assert!(spread <= 1e-8, "a finite-difference stencil crosses a kink (spread {spread:e}): pick another seed");
     assert!(worst <= TOL, "points loss gradient max rel err {worst:e}");
 
-    // The same loss in f32. Unit roundoff 6e-8, accumulated over sums of <= 27 terms through
-    // 4 layers and the double backward, stays below 1e-4 relative for an O(1) loss.
-    let tape32 = Tape::<f32>::new();
-    let vars32: Vec<_> = params.iter().map(|p| tape32.var(cast(p))).collect();
-    let batch32 = Batch { surface: cast(&batch.surface), inter: cast(&batch.inter), eikonal: cast(&batch.eikonal) };
-    let (loss32, _) = points_loss(&tape32, &vars32, &batch32, act);
+    // The same loss in f32. Unit roundoff 6e-8, accumulated over sums of <= 39 terms through 4 layers and the
+    // double backward, stays below 1e-4 relative for an O(1) loss.
+    let weights32: Vec<Array2<f32>> = weights.iter().map(cast).collect();
+    let (_tape32, vars32, loss32) = shipped_loss(&cfg, &weights32, &fixture, &lw);
     let refs32: Vec<&Var<f32>> = vars32.iter().collect();
     let grads32 = grad(&[&loss32], &refs32, false).unwrap();
     let loss_err = (loss32.item() as f64 - loss.item()).abs() / loss.item().abs();
@@ -438,11 +409,8 @@ fn check_points_loss(act: Act, seed: u64) {
         .fold(0.0f64, f64::max)
         / gmax;
     println!(
-        "points loss ({}): f64 vs FD max rel err {worst:.2e}; f32 vs f64: loss rel err {loss_err:.2e}, gradient max err / max |grad| {grad_err:.2e}",
-        match act {
-            Act::Relu => "relu".to_string(),
-            Act::Softplus(b) => format!("softplus {b}"),
-        }
+        "points loss ({activation:?}): f64 vs FD max rel err {worst:.2e} (FD spread {spread:.1e}); f32 vs f64: \
+         loss rel err {loss_err:.2e}, gradient max err / max |grad| {grad_err:.2e}"
     );
     assert!(loss_err < 1e-4, "f32 loss differs from f64 by {loss_err:e}");
     assert!(grad_err < 1e-3, "f32 gradient differs from f64 by {grad_err:e} of its size");
@@ -450,10 +418,10 @@ fn check_points_loss(act: Act, seed: u64) {
 
 #[test]
 fn points_loss_relu_matches_finite_differences() {
-    check_points_loss(Act::Relu, 11);
+    check_points_loss(Activation::Relu, 11);
 }
 
 #[test]
 fn points_loss_softplus_matches_finite_differences() {
-    check_points_loss(Act::Softplus(10.0), 12);
+    check_points_loss(Activation::Softplus { beta: 10.0 }, 12);
 }

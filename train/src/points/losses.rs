@@ -4,7 +4,7 @@
 //! bounds (pushes the zero set away from empty space), `eikonal = mean | |grad d(q)| - 1 |`, and, when the cloud
 //! has normals, `normal = mean |grad d(p) - n(p)|` (optional). Total: `surface + w_i inter + w_e eikonal + w_n normal`.
 
-use nsr_autodiff::Var;
+use nsr_autodiff::{Real, Var};
 use serde::Serialize;
 
 /// Sharpness of the inter term (the course's `exp(-1e2 |d|)`).
@@ -37,30 +37,33 @@ pub struct Losses {
 }
 
 /// The losses on a tape: `d_surface` (`N x 1`), `d_random` (`M x 1`), `grad_random` (`M x 3`), and the cloud
-/// gradients against normals (`N x 3` each) when the normal term is on. Returns the total and the terms.
-pub fn losses_var(
+/// gradients against normals (`N x 3` each) when the normal term is on. Returns the total and the terms. Generic
+/// over the float so the f64 gradient checks run this code.
+pub fn losses_var<T: Real>(
     w: &LossWeights,
-    d_surface: &Var<f32>,
-    d_random: &Var<f32>,
-    grad_random: &Var<f32>,
-    normal_fit: Option<(&Var<f32>, &Var<f32>)>,
-) -> (Var<f32>, Losses) {
+    d_surface: &Var<T>,
+    d_random: &Var<T>,
+    grad_random: &Var<T>,
+    normal_fit: Option<(&Var<T>, &Var<T>)>,
+) -> (Var<T>, Losses) {
+    let c = |v: f32| T::from_f64(v as f64);
     let surface = d_surface.abs().mean();
-    let inter = d_random.abs().scale(-INTER_SHARPNESS).exp().mean();
-    let eikonal = grad_random.norm(1).shift(-1.0).abs().mean();
-    let mut total = surface.add(&inter.scale(w.inter)).add(&eikonal.scale(w.eikonal));
+    let inter = d_random.abs().scale(c(-INTER_SHARPNESS)).exp().mean();
+    let eikonal = grad_random.norm(1).shift(-T::one()).abs().mean();
+    let mut total = surface.add(&inter.scale(c(w.inter))).add(&eikonal.scale(c(w.eikonal)));
+    let value = |v: &Var<T>| v.item().to_f64() as f32;
     let mut normal_value = 0.0;
     if let Some((g, n)) = normal_fit {
         let normal = g.sub(n).norm(1).mean();
-        normal_value = normal.item();
-        total = total.add(&normal.scale(w.normal));
+        normal_value = value(&normal);
+        total = total.add(&normal.scale(c(w.normal)));
     }
     let terms = Losses {
-        surface: surface.item(),
-        inter: inter.item(),
-        eikonal: eikonal.item(),
+        surface: value(&surface),
+        inter: value(&inter),
+        eikonal: value(&eikonal),
         normal: normal_value,
-        total: total.item(),
+        total: value(&total),
     };
     (total, terms)
 }

@@ -6,20 +6,20 @@
 //! Both leave the gradients in the parameters' `grad` and return the loss terms; the caller steps the optimiser.
 
 use super::losses::{LossWeights, Losses, eikonal_term, inter_term, losses_var, normal_term, sign};
-use crate::model::{Activation, Harmonic, SdfNetwork, forward_var};
+use crate::model::{Activation, Harmonic, NetworkConfig, SdfNetwork, forward_var};
 use nsr_autodiff::fused::{RowCotangents, step};
 use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, concatenate, s};
-use nsr_autodiff::{Tape, grad};
+use nsr_autodiff::{Real, Tape, Var, grad};
 use std::ops::Range;
 
 /// One batch: cloud points (with normals when the normal term is on) and random points in the bounds.
-pub struct Batch<'a> {
+pub struct Batch<'a, T = f32> {
     /// Cloud points, `N x 3`.
-    pub surface: ArrayView2<'a, f32>,
+    pub surface: ArrayView2<'a, T>,
     /// Their unit normals, `N x 3`, when the normal term is on.
-    pub normals: Option<ArrayView2<'a, f32>>,
+    pub normals: Option<ArrayView2<'a, T>>,
     /// Random points in the bounds, `M x 3`.
-    pub random: ArrayView2<'a, f32>,
+    pub random: ArrayView2<'a, T>,
 }
 
 /// Whether [`fused_step`] can train this network.
@@ -27,15 +27,20 @@ pub fn fused_applies(net: &SdfNetwork) -> bool {
     net.config.activation == Activation::Relu
 }
 
-/// The losses and their gradients on the generic tape.
-pub fn tape_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights) -> Losses {
-    let tape = Tape::new();
-    let w = net.params.leaves(&tape);
-    let cfg = &net.config;
+/// The SPEC losses of `batch` on a tape, for the network `config` with weights `w` (leaves of that tape): the
+/// total to differentiate and the terms. This is what [`tape_step`] runs, generic over the float so the f64
+/// gradient checks run it too.
+pub fn loss_var<T: Real>(
+    config: &NetworkConfig,
+    w: &[Var<T>],
+    batch: &Batch<'_, T>,
+    weights: &LossWeights,
+) -> (Var<T>, Losses) {
+    let tape = w[0].tape();
     let xs = tape.var(batch.surface.to_owned());
-    let d_s = forward_var(cfg, &w, &xs);
+    let d_s = forward_var(config, w, &xs);
     let xr = tape.var(batch.random.to_owned());
-    let d_r = forward_var(cfg, &w, &xr);
+    let d_r = forward_var(config, w, &xr);
     let [g_r] = grad(&[&d_r.sum()], &[&xr], true).expect("x is on the tape").try_into().expect("one input");
     let normal_fit = match batch.normals {
         Some(n) if weights.normal > 0.0 => {
@@ -44,7 +49,14 @@ pub fn tape_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights)
         }
         _ => None,
     };
-    let (total, terms) = losses_var(weights, &d_s, &d_r, &g_r, normal_fit.as_ref().map(|(g, n)| (g, n)));
+    losses_var(weights, &d_s, &d_r, &g_r, normal_fit.as_ref().map(|(g, n)| (g, n)))
+}
+
+/// The losses and their gradients on the generic tape.
+pub fn tape_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights) -> Losses {
+    let tape = Tape::new();
+    let w = net.params.leaves(&tape);
+    let (total, terms) = loss_var(&net.config, &w, batch, weights);
     let grads = grad(&[&total], &w.iter().collect::<Vec<_>>(), false).expect("weights are on the tape");
     drop(w);
     net.params.zero_grad();
