@@ -3,7 +3,8 @@
 //! The central types are [`Camera`] (pinhole cameras in the SPEC conventions: look-at, turntable and
 //! NeRF-synthetic poses), [`TraceSettings`] and [`TraceImage`] (what [`trace`] returns for every pixel), and
 //! [`Shading`] (how a traced frame becomes colours). The tracer sees a scene only through
-//! [`nsr_sdf::Sdf`], so analytic scenes and trained networks render through the same code.
+//! [`nsr_sdf::Sdf`], so analytic scenes and trained networks render through the same code. [`volume`] renders
+//! radiance fields (VolSDF, NeuS, NeRF densities) by sampling and compositing along rays, for training and images.
 //!
 //! ```
 //! use nsr_render::{Camera, TraceSettings, trace};
@@ -28,6 +29,7 @@ pub mod shade;
 pub mod splat;
 pub mod tracer;
 pub mod turntable;
+pub mod volume;
 mod zero;
 
 pub use camera::{Camera, Ray};
