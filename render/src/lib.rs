@@ -17,6 +17,21 @@
 //! assert!(frame.is_hit(12, 6) && !frame.is_hit(0, 0));
 //! print!("{art}");
 //! ```
+//!
+//! The same sphere volume-rendered with VolSDF's density (`alpha = 1 / beta`: opaque inside), its opacity at 8x8:
+//!
+//! ```
+//! use nsr_render::Camera;
+//! use nsr_render::volume::{DensityKind, SdfField, VolumeSettings, render_image};
+//! use nsr_sdf::{Vec3, primitives::Sphere};
+//! let camera = Camera::look_at(Vec3::new(0.0, -4.0, 0.0), Vec3::zeros(), Vec3::z(), 2.0, 8, 8).unwrap();
+//! let density = DensityKind::VolSdf { alpha: 100.0, beta: 0.01 };
+//! let margin = density.margin(1e-6, 4.0).unwrap(); // rays farther than this from the surface are skipped
+//! let field = SdfField::new(Sphere::new(Vec3::zeros(), 1.0), [1.0; 3], margin);
+//! let image = render_image(&field, &camera, &VolumeSettings { density, ..VolumeSettings::default() });
+//! let opacity = &image.pixels.opacity;
+//! assert!(opacity[3 * 8 + 3] > 0.999 && opacity[0] < 1e-6);
+//! ```
 #![warn(missing_docs)]
 
 pub mod accel;

@@ -11,7 +11,9 @@
 //! - [`Density`]: geometry to `tau`, a small strategy per method ([`VolSdf`], [`NeusNaive`], [`NeusUnbiased`],
 //!   [`Nerf`]; [`DensityKind`] for the config's fixed numbers), all in stable forms (see [`density`]);
 //! - one sampler and one compositor for every density;
-//! - [`render_batch`] for training (everything on the tape, so a learnable beta or s gets its gradient too).
+//! - [`render_batch`] for training (everything on the tape, so a learnable beta or s gets its gradient too), and
+//!   [`render_rays`] / [`render_image`] for evaluation: chunked, parallel, no tape recording, with early
+//!   termination and skipping of rays that miss the field's bounds.
 //!
 //! Geometry and colours are generic over [`nsr_autodiff::Real`], so the `f64` gradient checks run this code.
 
@@ -19,6 +21,7 @@ mod batch;
 mod composite;
 pub mod density;
 mod field;
+mod image;
 mod importance;
 mod sampler;
 mod sdf_field;
@@ -28,6 +31,7 @@ pub use batch::{BatchRender, render_batch};
 pub use composite::{Composited, composite};
 pub use density::{Density, DensityKind, Nerf, NeusNaive, NeusUnbiased, Positive, VolSdf};
 pub use field::{FieldOutput, FieldValues, RadianceField};
+pub use image::{VolumeImage, VolumeRays, render_image, render_rays};
 pub use importance::importance;
 pub use sampler::{RaySamples, Stratified};
 pub use sdf_field::SdfField;

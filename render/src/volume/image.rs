@@ -1,0 +1,245 @@
+//! Chunked, no-gradient volume rendering of rays and camera images, with early termination.
+//!
+//! Rays are cut into chunks of at most `renderer.chunk_size` (fewer when that gives every thread several chunks)
+//! and the chunks rendered in parallel with rayon; a field that is itself multi-threaded (an MLP's GEMMs fork on
+//! the same rayon pool) then shares the cores by work stealing, as the sphere tracer's bands do, instead of the
+//! two levels oversubscribing. Within a chunk:
+//!
+//! 1. rays whose `[min_depth, max_depth]` segment misses the field's [`bounds`](RadianceField::bounds) get the
+//!    background and are never evaluated;
+//! 2. the others are sampled at the stratified bin centres and **marched in groups** of `renderer.group_size`
+//!    samples: one field call per group for all rays still alive, the group composited by
+//!    [`composite`](super::composite) (the training compositor, here on constants) and folded into the ray's
+//!    running sums with the transmittance it entered with (`T_in`): colour `+= T_in C_g`, and so on, and
+//!    `T_out = T_in T_g`. That is exactly the full composite, since `T` factorises over groups.
+//! 3. A ray whose transmittance has fallen below `renderer.termination_threshold` is dropped before the next
+//!    group (**early termination**). Its remaining weight, at most the threshold, goes to the background as if
+//!    the rest of the ray were empty, so colour, opacity and normal differ from the full render by at most the
+//!    threshold (times `max |c - bg|` for colour, `max_depth` for depth).
+//! 4. With `sampler.n_importance > 0` that march is the coarse pass; its weights place the fine samples
+//!    ([`importance`](super::importance), deterministic quantiles) and the merged samples are marched again.
+//!
+//! A density that reads past a sample ([`Density::lookahead`], unbiased NeuS) gets that many more samples at the
+//! end of each group, whose own intervals are zeroed there: they belong to the next group.
+//! Normals are composited where the field provides them ([`RadianceField::normals`]: analytic fields); a
+//! trained field's normals are left to the caller (the gradient of its geometry at the expected depth).
+
+use super::composite::composite;
+use super::density::Density;
+use super::field::RadianceField;
+use super::importance::importance;
+use super::sampler::RaySamples;
+use super::settings::VolumeSettings;
+use crate::{Camera, Ray};
+use nsr_autodiff::Tape;
+use nsr_autodiff::ndarray::{Array2, Axis, s};
+use nsr_sdf::{Aabb, Vec3};
+use rayon::prelude::*;
+
+/// Fewest rays in a chunk when chunks are made smaller to balance threads.
+const MIN_CHUNK: usize = 64;
+
+/// What rendering a list of rays gives, one entry per ray.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VolumeRays {
+    /// Composited colour, background included.
+    pub colour: Vec<Vec3>,
+    /// `sum w t` (unnormalised: divide by the opacity for the expected depth of what was hit).
+    pub depth: Vec<f32>,
+    /// `sum w`.
+    pub opacity: Vec<f32>,
+    /// `sum w n`, for fields that provide normals.
+    pub normal: Option<Vec<Vec3>>,
+}
+
+/// A volume-rendered camera image (row-major, row 0 at the top).
+#[derive(Clone, Debug, PartialEq)]
+pub struct VolumeImage {
+    /// The camera that made the rays.
+    pub camera: Camera,
+    /// The per-pixel results.
+    pub pixels: VolumeRays,
+}
+
+/// Renders every pixel of `camera` through `field` (see the module docs).
+///
+/// Panics if `settings` are out of range; call [`VolumeSettings::validate`] first on user input.
+pub fn render_image<F: RadianceField<f32> + Sync + ?Sized>(
+    field: &F,
+    camera: &Camera,
+    settings: &VolumeSettings,
+) -> VolumeImage {
+    let rays: Vec<Ray> = (0..camera.height).flat_map(|j| (0..camera.width).map(move |i| camera.ray(i, j))).collect();
+    VolumeImage { camera: *camera, pixels: render_rays(field, &rays, settings) }
+}
+
+/// Renders `rays` (unit directions) through `field` without gradients, in parallel chunks.
+///
+/// Panics if `settings` are out of range; call [`VolumeSettings::validate`] first on user input.
+pub fn render_rays<F: RadianceField<f32> + Sync + ?Sized>(
+    field: &F,
+    rays: &[Ray],
+    settings: &VolumeSettings,
+) -> VolumeRays {
+    if let Err(e) = settings.validate() {
+        panic!("render_rays: {e}");
+    }
+    let n = rays.len();
+    let with_normals = field.normals(&Array2::zeros((0, 3))).is_some();
+    let (mut colour, mut depth, mut opacity, mut normal) =
+        (vec![Vec3::zeros(); n], vec![0.0; n], vec![0.0; n], vec![Vec3::zeros(); n]);
+    let balanced = n.div_ceil(4 * rayon::current_num_threads()).max(MIN_CHUNK);
+    let chunk = settings.chunk_size.min(balanced);
+    let bounds = field.bounds();
+    rays.par_chunks(chunk)
+        .zip(colour.par_chunks_mut(chunk))
+        .zip(depth.par_chunks_mut(chunk))
+        .zip(opacity.par_chunks_mut(chunk))
+        .zip(normal.par_chunks_mut(chunk))
+        .for_each(|((((rays, colour), depth), opacity), normal)| {
+            let out = Chunk { colour, depth, opacity, normal: with_normals.then_some(normal) };
+            render_chunk(field, rays, settings, &bounds, out);
+        });
+    VolumeRays { colour, depth, opacity, normal: with_normals.then_some(normal) }
+}
+
+/// One chunk's slices of the output (`normal` when the field has normals).
+struct Chunk<'a> {
+    colour: &'a mut [Vec3],
+    depth: &'a mut [f32],
+    opacity: &'a mut [f32],
+    normal: Option<&'a mut [Vec3]>,
+}
+
+fn render_chunk<F: RadianceField<f32> + ?Sized>(
+    field: &F,
+    rays: &[Ray],
+    settings: &VolumeSettings,
+    bounds: &Aabb,
+    out: Chunk<'_>,
+) {
+    let bg = Vec3::from(settings.background);
+    let (near, far) = (settings.min_depth, settings.max_depth);
+    let active: Vec<usize> = (0..rays.len()).filter(|&k| meets(bounds, &rays[k], near, far)).collect();
+    let live: Vec<Ray> = active.iter().map(|&k| rays[k]).collect();
+    let mut samples = settings.stratified().centres(live.len());
+    if settings.n_importance > 0 && !live.is_empty() {
+        let coarse = march(field, &live, &samples, settings, false, true);
+        samples = importance(&samples, &coarse.weights, settings.n_importance, near, far, None);
+    }
+    let marched = march(field, &live, &samples, settings, out.normal.is_some(), false);
+    out.colour.fill(bg);
+    out.depth.fill(0.0);
+    out.opacity.fill(0.0);
+    for (a, &k) in active.iter().enumerate() {
+        out.colour[k] = marched.colour[a] + bg * marched.transmittance[a];
+        out.depth[k] = marched.depth[a];
+        out.opacity[k] = marched.opacity[a];
+    }
+    if let Some(normal) = out.normal {
+        normal.fill(Vec3::zeros());
+        for (a, &k) in active.iter().enumerate() {
+            normal[k] = marched.normal[a];
+        }
+    }
+}
+
+/// Whether the ray's `[near, far]` segment meets `bounds`.
+fn meets(bounds: &Aabb, ray: &Ray, near: f32, far: f32) -> bool {
+    if bounds.is_empty() {
+        return false;
+    }
+    let inv = ray.dir.map(|d| 1.0 / d);
+    bounds.ray_interval(ray.origin, inv).is_some_and(|(t0, t1)| t0 <= far && t1 >= near)
+}
+
+/// Running sums of a march, per ray (colour without the background).
+struct Marched {
+    colour: Vec<Vec3>,
+    depth: Vec<f32>,
+    opacity: Vec<f32>,
+    normal: Vec<Vec3>,
+    transmittance: Vec<f32>,
+    /// `R x S` weights when asked for (the coarse pass), else empty.
+    weights: Array2<f32>,
+}
+
+/// Marches `rays` through their `samples` in groups, dropping rays whose transmittance fell below the threshold.
+fn march<F: RadianceField<f32> + ?Sized>(
+    field: &F,
+    rays: &[Ray],
+    samples: &RaySamples,
+    settings: &VolumeSettings,
+    normals: bool,
+    keep_weights: bool,
+) -> Marched {
+    let (r, per_ray) = samples.t.dim();
+    let mut m = Marched {
+        colour: vec![Vec3::zeros(); r],
+        depth: vec![0.0; r],
+        opacity: vec![0.0; r],
+        normal: vec![Vec3::zeros(); if normals { r } else { 0 }],
+        transmittance: vec![1.0; r],
+        weights: Array2::zeros(if keep_weights { (r, per_ray) } else { (0, 0) }),
+    };
+    let density = &settings.density;
+    let lookahead = Density::<f32>::lookahead(density);
+    let mut alive: Vec<usize> = (0..r).collect();
+    let mut g0 = 0;
+    while g0 < per_ray && !alive.is_empty() {
+        let g1 = (g0 + settings.group_size).min(per_ray);
+        let end = (g1 + lookahead).min(per_ray);
+        let (n, k) = (alive.len(), end - g0);
+        let t = samples.t.slice(s![.., g0..end]).select(Axis(0), &alive);
+        let delta = samples.delta.slice(s![.., g0..end]).select(Axis(0), &alive);
+        let group_rays: Vec<Ray> = alive.iter().map(|&a| rays[a]).collect();
+        let (points, dirs) = sample_points(&group_rays, &t);
+        let sample_normals = if normals { field.normals(&points) } else { None };
+        let values = field.eval_values(points, dirs);
+        assert_eq!(values.geometry.dim(), (n * k, 1), "a field returns one geometry value per point");
+        let tape = Tape::<f32>::new();
+        let geometry = values.geometry.into_shape_with_order((n, k)).expect("n k values");
+        let mut tau = density.optical_depth(&tape.constant(geometry), &tape.constant(delta)).value().clone();
+        // The lookahead samples only complete the group's last interval; their own belong to the next group.
+        tau.slice_mut(s![.., g1 - g0..]).fill(0.0);
+        let normal_var = sample_normals.map(|a| tape.constant(a));
+        let c = composite(
+            &tape.constant(tau),
+            &tape.constant(values.colour),
+            &tape.constant(t),
+            [0.0; 3],
+            normal_var.as_ref(),
+        );
+        let (colour, depth, opacity, trans) =
+            (c.colour.value(), c.depth.value(), c.opacity.value(), c.transmittance.value());
+        for (a, &ray) in alive.iter().enumerate() {
+            let t_in = m.transmittance[ray];
+            m.colour[ray] += Vec3::new(colour[[a, 0]], colour[[a, 1]], colour[[a, 2]]) * t_in;
+            m.depth[ray] += t_in * depth[[a, 0]];
+            m.opacity[ray] += t_in * opacity[[a, 0]];
+            if let Some(nv) = &c.normal {
+                let nv = nv.value();
+                m.normal[ray] += Vec3::new(nv[[a, 0]], nv[[a, 1]], nv[[a, 2]]) * t_in;
+            }
+            if keep_weights {
+                let w = c.weights.value().slice(s![a, ..g1 - g0]);
+                m.weights.slice_mut(s![ray, g0..g1]).iter_mut().zip(w).for_each(|(o, &w)| *o = w * t_in);
+            }
+            m.transmittance[ray] = t_in * trans[[a, 0]];
+        }
+        alive.retain(|&ray| m.transmittance[ray] >= settings.termination);
+        g0 = g1;
+    }
+    m
+}
+
+/// The sample points `o + t d` (in `f32`) and their ray directions, `R S x 3` each, ray after ray.
+fn sample_points(rays: &[Ray], t: &Array2<f32>) -> (Array2<f32>, Array2<f32>) {
+    let s = t.ncols();
+    let points = Array2::from_shape_fn((rays.len() * s, 3), |(k, c)| {
+        let ray = &rays[k / s];
+        ray.origin[c] + t[[k / s, k % s]] * ray.dir[c]
+    });
+    let dirs = Array2::from_shape_fn((rays.len() * s, 3), |(k, c)| rays[k / s].dir[c]);
+    (points, dirs)
+}
