@@ -1,8 +1,6 @@
 //! Known distances for every primitive, worked out by hand in the comments, constructor
 //! validation, and tight bounds.
 
-mod common;
-
 use approx::assert_abs_diff_eq;
 use nsr_sdf::primitives::*;
 use nsr_sdf::{Error, Sdf, Vec3};

@@ -19,6 +19,7 @@
 #![warn(missing_docs)]
 
 pub mod compare;
+pub mod conformance;
 pub mod fixture;
 mod report;
 pub mod spec;

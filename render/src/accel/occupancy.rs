@@ -266,7 +266,7 @@ impl OccupancyGrid {
     /// `v` (a bound, or the field's value times its scale) lengthened by [`GridSettings::overstep`], keeping its
     /// sign; 0 and NaN stay as they are (a hit, a miss).
     #[inline]
-    pub(crate) fn lengthen(&self, v: f32) -> f32 {
+    pub fn lengthen(&self, v: f32) -> f32 {
         if v == 0.0 || v.is_nan() { v } else { v + self.overstep.copysign(v) }
     }
 

@@ -179,6 +179,9 @@ impl Sdf for NeuralSdf {
     }
 
     fn gradient(&self, p: Vec3) -> Vec3 {
+        if p.iter().any(|v| v.is_nan()) {
+            return Vec3::repeat(f32::NAN);
+        }
         let g = self.gradients(Array2::from_shape_vec((1, 3), vec![p.x, p.y, p.z]).expect("1 x 3"));
         Vec3::new(g[[0, 0]], g[[0, 1]], g[[0, 2]])
     }
@@ -191,11 +194,17 @@ impl Sdf for NeuralSdf {
         assert_eq!(points.len(), out.len(), "distance_batch: output length differs from the batch");
         if let Some(stack) = &self.stack {
             self.distances_fused(stack, points, out);
-            return;
+        } else {
+            for start in (0..points.len()).step_by(TAPE_CHUNK) {
+                let end = (start + TAPE_CHUNK).min(points.len());
+                self.distances_tape(Self::points_array(points, start..end), &mut out[start..end]);
+            }
         }
-        for start in (0..points.len()).step_by(TAPE_CHUNK) {
-            let end = (start + TAPE_CHUNK).min(points.len());
-            self.distances_tape(Self::points_array(points, start..end), &mut out[start..end]);
+        // ReLU maps NaN to 0 (as the kernels' max does), so a NaN point would get a plausible distance.
+        for (i, o) in out.iter_mut().enumerate() {
+            if points.get(i).iter().any(|v| v.is_nan()) {
+                *o = f32::NAN;
+            }
         }
     }
 

@@ -1,9 +1,13 @@
-//! The shared suite over every field: primitives, operations, shapes and scenes.
+//! The conformance suite over every field: primitives, operations, shapes, scenes, trained networks and the
+//! skipping field.
 
-mod common;
-
-use common::*;
+use nsr_render::accel::{GridSettings, OccupancyGrid, SkippingSdf};
+use nsr_sdf::{Aabb, Sdf, Vec3};
+use nsr_train::model::{Activation, Init, NetworkConfig, NeuralSdf, SdfNetwork};
+use nsr_train::points::load_field;
+use nsr_verify::conformance::*;
 use proptest::prelude::*;
+use rand::SeedableRng;
 
 #[test]
 fn analytic_gradients_match_finite_differences() {
@@ -119,5 +123,34 @@ fn bounds_are_tight() {
     cases.extend(scene_fields());
     for (i, c) in cases.iter().filter(|c| c.exact || c.name.starts_with("scene")).enumerate() {
         check_tight(c, 6000, 600 + i as u64);
+    }
+}
+
+/// A trained network: the committed bunny (6 x 128 ReLU, the fused inference and gradient paths), and a small
+/// softplus network with a skip (the tape paths), each as a field and behind its occupancy grid.
+fn networks() -> Vec<(&'static str, NeuralSdf)> {
+    let bunny = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../train/tests/data/bunny_points");
+    let (bunny, _) = load_field(&bunny).expect("the committed test network loads");
+    let cfg = NetworkConfig {
+        harmonic_freqs: 2,
+        hidden_layers: 3,
+        hidden_width: 24,
+        skips: vec![2],
+        activation: Activation::Softplus { beta: 20.0 },
+    };
+    let net = SdfNetwork::new(cfg, Init::Geometric { radius: 0.6 }, &mut rand_pcg::Pcg64::seed_from_u64(3)).unwrap();
+    let small = NeuralSdf::new(&net, Aabb::new(Vec3::repeat(-1.0), Vec3::repeat(1.0)));
+    vec![("network_bunny", bunny), ("network_softplus", small)]
+}
+
+#[test]
+fn trained_networks_and_their_skipping_fields_conform() {
+    for (i, (name, field)) in networks().into_iter().enumerate() {
+        let grid = OccupancyGrid::build(&field, field.bounds(), GridSettings::default(), field.sampled_slope());
+        let slope = grid.lipschitz();
+        eprintln!("{name}: slope estimate {slope:.3} (the grid's safety times the steepest sampled gradient)");
+        let fast = SkippingSdf::new(&field, grid);
+        check_skipping(name, &fast, 900 + i as u64);
+        check_network(&case(name, field, false), slope, 800 + 10 * i as u64);
     }
 }
