@@ -12,3 +12,8 @@ pub fn rng(seed: u64) -> Pcg64Mcg {
 pub fn point_in(rng: &mut Pcg64Mcg, b: &Aabb) -> Vec3 {
     Vec3::from_fn(|i, _| b.min[i] + (b.max[i] - b.min[i]) * rng.random::<f32>())
 }
+
+/// A rotation with no symmetry.
+pub fn rot() -> nalgebra::UnitQuaternion<f32> {
+    nalgebra::UnitQuaternion::from_euler_angles(0.4, -0.7, 1.1)
+}
