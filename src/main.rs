@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Neural surface rendering: sphere tracing, neural SDFs and VolSDF from YAML configs.
+/// Neural surface rendering: sphere tracing of analytic SDFs and neural SDFs fitted to point clouds, from YAML configs.
 #[derive(Parser, Debug)]
 #[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {

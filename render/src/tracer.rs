@@ -1,4 +1,4 @@
-//! Sphere tracing over any [`Sdf`], in packets of rays that march together.
+//! Sphere tracing over any [`Sdf`], each band of rows as one stream of rays that march together.
 //!
 //! Each thread takes a band of image rows. Only pixels inside the screen rectangle of the field's bounds are
 //! traced at all, and a ray that misses the field's bounds never marches. The band's other rays form a dense

@@ -1,8 +1,11 @@
-//! Neural SDF training: point clouds and posed images in, checkpoints, meshes and measured accuracy out.
+//! Neural SDF training: data in, checkpoints, meshes and measured accuracy out.
 //!
-//! [`model`] (harmonic encoding, distance network, the network as an [`nsr_sdf::Sdf`]), [`data`] (point clouds
-//! from npz, ply and xyz, validated), [`eval`] (Chamfer distance with an exact k-d tree, PSNR) and [`checkpoint`]
-//! (safetensors weights plus a JSON sidecar, written atomically).
+//! [`driver`] runs every training task (the clock, progress, checkpoints and resume, divergence detection, the
+//! summary); [`points`] is the point-cloud fit it runs. [`model`] holds the harmonic encoding, a generic
+//! [`model::Mlp`], the distance network and its frozen form as an [`nsr_sdf::Sdf`]; [`data`] reads point clouds
+//! (npz, ply, xyz) and posed images (NeRF-synthetic folders), validated; [`eval`] measures (Chamfer distance
+//! with an exact k-d tree, PSNR); [`checkpoint`] stores typed state (safetensors plus a JSON sidecar, written
+//! atomically); [`config`] holds the sections every task shares.
 #![warn(missing_docs)]
 
 pub mod checkpoint;
