@@ -16,6 +16,9 @@ const BUILT_IN: &[(&str, &str)] = &[
     ("snowman", include_str!("../configs/snowman.yaml")),
     ("points", include_str!("../configs/points.yaml")),
     ("points_fast", include_str!("../configs/points_fast.yaml")),
+    ("volsdf", include_str!("../configs/volsdf.yaml")),
+    ("volsdf_neus", include_str!("../configs/volsdf_neus.yaml")),
+    ("nerf", include_str!("../configs/nerf.yaml")),
 ];
 
 /// Reads config `name` (from `dir/name.yaml`, else the built-in copy) as a YAML tree with `overrides` applied.

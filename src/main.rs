@@ -2,6 +2,7 @@
 //! --config-name=NAME key=value ...` did, dispatching on the config's `type`.
 
 mod config;
+mod images_job;
 mod points_job;
 mod render_job;
 
@@ -99,12 +100,13 @@ fn run(cli: &Cli) -> Result<()> {
     let kind = match tree.get("type") {
         Some(serde_yaml_ng::Value::String(s)) => s.clone(),
         Some(_) => bail!("{source}: key `type`: expected a string such as render"),
-        None => bail!("{source}: missing key `type` (expected render or train_points)"),
+        None => bail!("{source}: missing key `type` (expected render, train_points or train_images)"),
     };
     match kind.as_str() {
         "render" => render_job::run(config::parse(tree, &source)?, &cli.out),
         "train_points" => points_job::run(config::parse(tree, &source)?, &cli.out),
-        other => bail!("{source}: key `type`: unknown job `{other}`, expected render or train_points"),
+        "train_images" => images_job::run(config::parse(tree, &source)?, &cli.out),
+        other => bail!("{source}: key `type`: unknown job `{other}`, expected render, train_points or train_images"),
     }
 }
 

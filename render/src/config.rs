@@ -1,8 +1,10 @@
-//! The config sections every rendering job shares, in the course's key names: `renderer` (sphere tracing),
-//! `cameras` (the turntable) and `output` (file names). Each is defined once here, with one set of defaults and
-//! one validation, so the render job and every training task's previews read the same keys the same way.
+//! The config sections every rendering job shares, in the course's key names: `renderer` (sphere tracing, or
+//! volume rendering with its `sampler`), `cameras` (the turntable) and `output` (file names). Each is defined once
+//! here, with one set of defaults and one validation, so the render job and every training task read the same
+//! keys the same way.
 
 use crate::camera::{UpAxis, surround};
+use crate::volume::{DensityKind, VolumeSettings};
 use crate::{Camera, Error, Result, Shading, TraceSettings};
 use serde::{Deserialize, Serialize};
 
@@ -178,6 +180,148 @@ impl Default for OutputSection {
     }
 }
 
+/// `renderer.type` of a volume-rendering section: `volume_sdf` (the geometry is a signed distance: VolSDF,
+/// NeuS) or `volume` (the geometry is a raw density: NeRF).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VolumeKind {
+    /// A signed distance turned into density.
+    VolumeSdf,
+    /// A raw density.
+    Volume,
+}
+
+/// `renderer.density`: the SDF-to-density conversion of a `volume_sdf` renderer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityName {
+    /// VolSDF's Laplace CDF (`renderer.alpha`, `renderer.beta`).
+    Volsdf,
+    /// NeuS's logistic density `s phi(s d)` (`renderer.s_value`).
+    NeusNaive,
+    /// NeuS's unbiased alpha from the logistic CDF of consecutive samples (`renderer.s_value`).
+    NeusUnbiased,
+}
+
+/// The `renderer` section of a volume-rendering job.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VolumeRendererSection {
+    /// `volume_sdf` or `volume`.
+    #[serde(rename = "type")]
+    pub kind: VolumeKind,
+    /// Most rays rendered at once.
+    pub chunk_size: usize,
+    /// Composite onto white instead of black.
+    #[serde(default)]
+    pub white_background: bool,
+    /// VolSDF's density scale.
+    #[serde(default = "default_alpha")]
+    pub alpha: f32,
+    /// VolSDF's Laplace scale (the surface's thickness).
+    #[serde(default = "default_beta")]
+    pub beta: f32,
+    /// The density of a `volume_sdf` renderer (default `volsdf`; the course's `use_neus_naive: true` means
+    /// `neus_naive`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<DensityName>,
+    /// The course's switch for the naive NeuS density.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub use_neus_naive: bool,
+    /// NeuS's sharpness `s`.
+    #[serde(default = "default_s")]
+    pub s_value: f32,
+    /// A ray whose transmittance falls below this stops (images; training drops its samples' gradients).
+    #[serde(default = "default_termination")]
+    pub termination_threshold: f32,
+    /// Samples per ray evaluated per field call in images.
+    #[serde(default = "default_group")]
+    pub group_size: usize,
+}
+
+fn default_alpha() -> f32 {
+    10.0
+}
+fn default_beta() -> f32 {
+    0.05
+}
+fn default_s() -> f32 {
+    50.0
+}
+fn default_termination() -> f32 {
+    VolumeSettings::default().termination
+}
+fn default_group() -> usize {
+    VolumeSettings::default().group_size
+}
+
+/// `sampler.type`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplerKind {
+    /// One sample in each of `n_pts_per_ray` equal bins (jittered in training, bin centres in images).
+    Stratified,
+}
+
+/// The `sampler` section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplerSection {
+    /// `stratified`.
+    #[serde(rename = "type")]
+    pub kind: SamplerKind,
+    /// Stratified samples per ray.
+    pub n_pts_per_ray: usize,
+    /// Start of the sampled depths.
+    pub min_depth: f32,
+    /// End of the sampled depths.
+    pub max_depth: f32,
+    /// Importance samples per ray drawn from the stratified pass's weights (0: none).
+    #[serde(default)]
+    pub n_importance: usize,
+}
+
+impl VolumeRendererSection {
+    /// The density these keys ask for.
+    pub fn density(&self) -> DensityKind {
+        let name = match (self.kind, self.density, self.use_neus_naive) {
+            (VolumeKind::Volume, _, _) => return DensityKind::Nerf,
+            (_, Some(d), _) => d,
+            (_, None, true) => DensityName::NeusNaive,
+            (_, None, false) => DensityName::Volsdf,
+        };
+        match name {
+            DensityName::Volsdf => DensityKind::VolSdf { alpha: self.alpha, beta: self.beta },
+            DensityName::NeusNaive => DensityKind::NeusNaive { s: self.s_value },
+            DensityName::NeusUnbiased => DensityKind::NeusUnbiased { s: self.s_value },
+        }
+    }
+
+    /// The volume renderer's settings from this section and `sampler`, checked (the one place they are built).
+    pub fn settings(&self, sampler: &SamplerSection) -> Result<VolumeSettings> {
+        if self.density.is_some() && self.use_neus_naive {
+            return Err(Error::Setting {
+                key: "renderer.use_neus_naive",
+                expected: "either renderer.density or the course's use_neus_naive, not both".into(),
+            });
+        }
+        let background = if self.white_background { [1.0; 3] } else { [0.0; 3] };
+        let s = VolumeSettings {
+            n_pts_per_ray: sampler.n_pts_per_ray,
+            n_importance: sampler.n_importance,
+            min_depth: sampler.min_depth,
+            max_depth: sampler.max_depth,
+            chunk_size: self.chunk_size,
+            group_size: self.group_size,
+            termination: self.termination_threshold,
+            background,
+            density: self.density(),
+        };
+        s.validate()?;
+        Ok(s)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -208,6 +352,32 @@ mod tests {
         assert_eq!(r.settings().unwrap(), TraceSettings::default());
         r.far = 0.0;
         assert!(r.settings().unwrap_err().to_string().contains("renderer.far"));
+    }
+
+    #[test]
+    fn volume_sections_build_checked_settings() {
+        let r: VolumeRendererSection = serde_json::from_value(serde_json::json!({
+            "type": "volume_sdf", "chunk_size": 32768, "white_background": false, "alpha": 10.0, "beta": 0.05,
+        }))
+        .unwrap();
+        let sampler = SamplerSection {
+            kind: SamplerKind::Stratified,
+            n_pts_per_ray: 128,
+            min_depth: 2.0,
+            max_depth: 6.0,
+            n_importance: 0,
+        };
+        assert_eq!(r.settings(&sampler).unwrap(), VolumeSettings::default());
+        let neus = VolumeRendererSection { use_neus_naive: true, s_value: 20.0, ..r.clone() };
+        assert_eq!(neus.density(), DensityKind::NeusNaive { s: 20.0 });
+        let both = VolumeRendererSection { density: Some(DensityName::Volsdf), ..neus };
+        assert!(both.settings(&sampler).unwrap_err().to_string().contains("renderer.use_neus_naive"));
+        let nerf = VolumeRendererSection { kind: VolumeKind::Volume, ..r.clone() };
+        assert_eq!(nerf.density(), DensityKind::Nerf);
+        let bad = VolumeRendererSection { beta: 0.0, ..r };
+        assert!(bad.settings(&sampler).unwrap_err().to_string().contains("renderer.beta"));
+        let empty = SamplerSection { n_pts_per_ray: 0, ..sampler };
+        assert!(VolumeRendererSection { beta: 0.05, ..bad }.settings(&empty).is_err());
     }
 
     #[test]

@@ -14,6 +14,7 @@ pub mod data;
 pub mod driver;
 mod error;
 pub mod eval;
+pub mod images;
 pub mod model;
 pub mod points;
 mod progress;

@@ -1,13 +1,16 @@
-//! The neural surface model: the input encoding, the distance network, and its frozen form as an [`nsr_sdf::Sdf`]
-//! (traced through `nsr_render::accel`'s empty-space skipping).
+//! The networks: the harmonic encoding, a generic [`Mlp`], the distance network of the points fit and its frozen
+//! form as an [`nsr_sdf::Sdf`] (traced through `nsr_render::accel`'s empty-space skipping), and the trunk and
+//! colour head of image training ([`RadianceNetwork`]).
 
 mod encoding;
 mod field;
 mod mlp;
 mod network;
+mod radiance;
 mod sincos;
 
 pub use encoding::Harmonic;
 pub use field::NeuralSdf;
 pub use mlp::{Activation, Init, Mlp, bias_name, weight_name};
 pub use network::{NetworkConfig, SdfNetwork, forward_var};
+pub use radiance::{COLOUR_PREFIX, RadianceConfig, RadianceLayout, RadianceNetwork, RadianceOutput};

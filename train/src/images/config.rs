@@ -1,0 +1,201 @@
+//! The `train_images` job's configuration (VolSDF, NeuS, NeRF), in the course's section and key names (`data`,
+//! `renderer`, `sampler`, `training`, `implicit_function`) plus the toolkit's additions, each with its default.
+//! `renderer`, `sampler`, `cameras` and `training` are the sections every job shares ([`nsr_render::config`],
+//! [`crate::config`]).
+
+use crate::config::{TrainingConfig, data_dir};
+use crate::data::posed::PosedOptions;
+use crate::model::{Activation, RadianceConfig};
+use crate::{Error, Result};
+use nsr_render::config::{CamerasSection, SamplerSection, VolumeRendererSection};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// A `type: train_images` config.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImagesConfig {
+    /// Seed of every random choice (initialisation, views, batches, samples).
+    pub seed: u64,
+    /// The job type (`train_images`).
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// The posed images.
+    pub data: ImagesData,
+    /// The volume renderer and its density.
+    pub renderer: VolumeRendererSection,
+    /// Where along each ray samples go.
+    pub sampler: SamplerSection,
+    /// The preview turntables (default: the SPEC VolSDF cameras, R = 4, f = 2, up z).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub cameras: CamerasSection,
+    /// The optimisation.
+    pub training: TrainingConfig,
+    /// The networks.
+    pub implicit_function: RadianceSection,
+}
+
+/// Where the posed images come from.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImagesData {
+    /// `[width, height]` every view is resampled to, and the renders' size.
+    pub image_size: [usize; 2],
+    /// The NeRF-synthetic folder, relative to `data_dir` unless absolute (the course's `dataset_name`).
+    #[serde(default = "lego", alias = "dataset_name")]
+    pub dataset_path: PathBuf,
+    /// Folder of the data; empty means `$NSR_DATA`, else `../shared/data`.
+    #[serde(default)]
+    pub data_dir: PathBuf,
+    /// Which `transforms_<split>.json` trains.
+    #[serde(default = "train_split")]
+    pub split: String,
+    /// Train on this many views, drawn once with the seed from those not held out (all when absent).
+    #[serde(default)]
+    pub num_views: Option<usize>,
+    /// Hold out every K-th view (0, K, 2K, ...) for the PSNR timeline (none when absent).
+    #[serde(default)]
+    pub holdout_every: Option<usize>,
+    /// The box `[[x0, y0, z0], [x1, y1, z1]]` the scene lies in: rays that miss it render the background, the mesh
+    /// and the occupancy grid cover it (default `[-1.5, 1.5]^3`, which holds the NeRF-synthetic objects).
+    #[serde(default = "scene_bounds")]
+    pub bounds: [[f32; 3]; 2],
+}
+
+/// The course's `implicit_function` section for image training: a `neural_surface` (VolSDF, NeuS: the trunk's
+/// first output a signed distance) or a `nerf` (a raw density). The NeRF assignment's key names (`n_layers_xyz`,
+/// `n_hidden_neurons_xyz`, `append_xyz`, `n_hidden_neurons_dir`) are accepted for the same things.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadianceSection {
+    /// `neural_surface` or `nerf`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Harmonic frequencies of the point's encoding.
+    pub n_harmonic_functions_xyz: usize,
+    /// Hidden layers of the trunk (the distance MLP).
+    #[serde(alias = "n_layers_xyz")]
+    pub n_layers_distance: usize,
+    /// Their width.
+    #[serde(alias = "n_hidden_neurons_xyz")]
+    pub n_hidden_neurons_distance: usize,
+    /// Trunk layers whose input gets the encoding appended.
+    #[serde(default, alias = "append_xyz")]
+    pub append_distance: Vec<usize>,
+    /// Hidden layers of the colour head.
+    pub n_layers_color: usize,
+    /// Their width.
+    #[serde(alias = "n_hidden_neurons_dir")]
+    pub n_hidden_neurons_color: usize,
+    /// Colour-head layers whose input gets the head's input appended.
+    #[serde(default)]
+    pub append_color: Vec<usize>,
+    /// Width of the trunk's feature (default: the trunk's width).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feature_width: Option<usize>,
+    /// Harmonic frequencies of the view direction given to the colour head (absent: not an input).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_harmonic_functions_dir: Option<usize>,
+    /// Whether the colour head sees the surface normal (IDR, VolSDF).
+    #[serde(default)]
+    pub color_normal: bool,
+    /// Hidden non-linearity.
+    #[serde(default = "relu")]
+    pub activation: Activation,
+}
+
+fn scene_bounds() -> [[f32; 3]; 2] {
+    [[-1.5; 3], [1.5; 3]]
+}
+fn lego() -> PathBuf {
+    PathBuf::from("lego")
+}
+fn train_split() -> String {
+    "train".into()
+}
+fn relu() -> Activation {
+    Activation::Relu
+}
+fn is_default(c: &CamerasSection) -> bool {
+    *c == CamerasSection::default()
+}
+
+impl RadianceSection {
+    /// The networks this section describes.
+    pub fn network(&self) -> RadianceConfig {
+        RadianceConfig {
+            harmonic_freqs: self.n_harmonic_functions_xyz,
+            trunk_layers: self.n_layers_distance,
+            trunk_width: self.n_hidden_neurons_distance,
+            trunk_skips: self.append_distance.clone(),
+            feature_width: self.feature_width.unwrap_or(self.n_hidden_neurons_distance),
+            activation: self.activation,
+            colour_layers: self.n_layers_color,
+            colour_width: self.n_hidden_neurons_color,
+            colour_skips: self.append_color.clone(),
+            direction_freqs: self.n_harmonic_functions_dir,
+            normal_input: self.color_normal,
+        }
+    }
+}
+
+impl ImagesConfig {
+    /// Checks every range no file is needed for, naming the key of the first bad value.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, expected: String| Err(Error::Config { key: key.into(), expected });
+        let [w, h] = self.data.image_size;
+        if w == 0 || h == 0 {
+            return bad("data.image_size", format!("two integers > 0, got [{w}, {h}]"));
+        }
+        let sdf = self.renderer.kind == nsr_render::config::VolumeKind::VolumeSdf;
+        match (self.implicit_function.kind.as_str(), sdf) {
+            ("neural_surface", true) | ("nerf", false) => {}
+            (kind, _) => {
+                let want =
+                    if sdf { "neural_surface (renderer.type volume_sdf)" } else { "nerf (renderer.type volume)" };
+                return bad("implicit_function.type", format!("{want}, got {kind}"));
+            }
+        }
+        let [lo, hi] = self.data.bounds;
+        if !(0..3).all(|j| lo[j].is_finite() && hi[j].is_finite() && lo[j] < hi[j]) {
+            return bad(
+                "data.bounds",
+                format!("[[x0, y0, z0], [x1, y1, z1]] with each min < max, got {:?}", self.data.bounds),
+            );
+        }
+        if self.training.normal_weight != 0.0 {
+            return bad("training.normal_weight", "0 (image training has no normals to fit)".into());
+        }
+        self.renderer.settings(&self.sampler)?;
+        self.training.validate()?;
+        self.implicit_function.network().validate("implicit_function")
+    }
+
+    /// The scene box (`data.bounds`).
+    pub fn scene_bounds(&self) -> nsr_sdf::Aabb {
+        let [lo, hi] = self.data.bounds;
+        nsr_sdf::Aabb::new(lo.into(), hi.into())
+    }
+
+    /// Whether the geometry is a signed distance (VolSDF, NeuS), so it has a surface to mesh and trace.
+    pub fn has_surface(&self) -> bool {
+        self.renderer.kind == nsr_render::config::VolumeKind::VolumeSdf
+    }
+
+    /// The dataset folder: `data.dataset_path` in the data folder ([`data_dir`]).
+    pub fn dataset_dir(&self) -> PathBuf {
+        data_dir(&self.data.data_dir).join(&self.data.dataset_path)
+    }
+
+    /// How the dataset is loaded.
+    pub fn posed_options(&self) -> PosedOptions {
+        PosedOptions {
+            split: self.data.split.clone(),
+            image_size: self.data.image_size,
+            background: if self.renderer.white_background { [1.0; 3] } else { [0.0; 3] },
+            num_views: self.data.num_views,
+            holdout_every: self.data.holdout_every,
+            seed: self.seed,
+        }
+    }
+}

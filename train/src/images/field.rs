@@ -1,0 +1,154 @@
+//! The trained networks as radiance fields for `nsr_render::volume`: on a training tape ([`TapeField`]: the
+//! parameters are leaves there, so a loss on the composited colours reaches them), and frozen for images
+//! ([`FrozenField`]: no tape, the fused inference path where it applies, and empty space answered by an occupancy
+//! grid without running the networks).
+
+use crate::model::{Activation, Harmonic, NeuralSdf, RadianceLayout, RadianceNetwork};
+use nsr_autodiff::fused::{Dense, DenseStack};
+use nsr_autodiff::ndarray::{Array2, s};
+use nsr_autodiff::{Real, Tape, Var};
+use nsr_render::accel::{GridSettings, OccupancyGrid};
+use nsr_render::volume::{FieldOutput, FieldValues, RadianceField};
+use nsr_sdf::{Aabb, Vec3};
+
+/// The networks on a tape, with their parameters `w` (leaves of that tape, in the network's order).
+pub struct TapeField<'a, T: Real> {
+    /// The networks.
+    pub net: &'a RadianceNetwork,
+    /// Their parameters on the tape.
+    pub w: &'a [Var<T>],
+}
+
+impl<T: Real> RadianceField<T> for TapeField<'_, T> {
+    fn eval(&self, points: &Var<T>, dirs: &Var<T>) -> FieldOutput<T> {
+        let out = self.net.forward_var(self.w, points, dirs);
+        FieldOutput { geometry: out.geometry, colour: out.colour }
+    }
+}
+
+/// Where a frozen field answers without its networks: an occupancy grid over the trunk's distance, and the
+/// distance beyond which the density is negligible.
+pub struct EmptySpace {
+    /// The grid (built from the trunk's distance network).
+    pub grid: OccupancyGrid,
+    /// Points the grid proves at least this far outside the surface get that bound as their geometry and no
+    /// colour: the density there adds at most the renderer's threshold of optical depth per sample.
+    pub margin: f32,
+}
+
+impl EmptySpace {
+    /// A grid over `bounds` for the trunk of `net`, skipping space more than `margin` outside its surface.
+    pub fn build(net: &RadianceNetwork, bounds: Aabb, settings: GridSettings, margin: f32) -> Self {
+        let sdf = NeuralSdf::new(&net.distance_network(), bounds);
+        Self { grid: OccupancyGrid::build(&sdf, bounds, settings, sdf.sampled_slope()), margin }
+    }
+
+    /// The geometry value the grid vouches for at `p`, when `p` is in empty space.
+    fn bound(&self, p: Vec3) -> Option<f32> {
+        self.grid.bound(p).filter(|&b| b > self.margin)
+    }
+}
+
+/// A copy of the networks' weights for rendering without a tape (thread-safe).
+pub struct FrozenField {
+    layout: RadianceLayout,
+    weights: Vec<Array2<f32>>,
+    /// The fused inference stacks (trunk, colour head) where they apply: ReLU, no skips, no normal input.
+    stacks: Option<(DenseStack, DenseStack)>,
+    /// Where the field is known to be empty.
+    empty: Option<EmptySpace>,
+    bounds: Aabb,
+}
+
+impl FrozenField {
+    /// Freezes `net`; `bounds` is where its geometry lives (rays that miss it are background), `empty` where the
+    /// networks need not run.
+    pub fn new(net: &RadianceNetwork, bounds: Aabb, empty: Option<EmptySpace>) -> Self {
+        let weights = net.values();
+        let cfg = net.config();
+        let plain = cfg.activation == Activation::Relu
+            && cfg.trunk_skips.is_empty()
+            && cfg.colour_skips.is_empty()
+            && !cfg.normal_input;
+        let (trunk, colour) = net.layout.param_ranges();
+        let stack = |w: &[Array2<f32>]| {
+            let last = w.len() / 2 - 1;
+            let layers: Vec<Dense<'_>> = w
+                .chunks_exact(2)
+                .enumerate()
+                .map(|(l, wb)| Dense {
+                    weight: wb[0].view(),
+                    bias: wb[1].as_slice().expect("biases are standard layout"),
+                    relu: l < last,
+                })
+                .collect();
+            DenseStack::new(&layers)
+        };
+        let stacks = plain.then(|| (stack(&weights[trunk]), stack(&weights[colour])));
+        Self { layout: net.layout.clone(), weights, stacks, empty, bounds }
+    }
+
+    /// Geometry and colour at `points` (all of them evaluated), as the renderer's [`FieldValues`].
+    fn evaluate(&self, points: Array2<f32>, dirs: Array2<f32>) -> FieldValues<f32> {
+        let Some((trunk, colour)) = &self.stacks else {
+            let tape = Tape::new();
+            // A normal input needs the gradient of the geometry with respect to the points: record only then.
+            let _recording = tape.set_recording(self.layout.config.normal_input);
+            let w: Vec<_> = self.weights.iter().map(|a| tape.constant(a.clone())).collect();
+            let p = tape.var(points);
+            let out = self.layout.forward_var(&w, &p, &tape.constant(dirs));
+            return FieldValues { geometry: out.geometry.value().clone(), colour: out.colour.value().clone() };
+        };
+        let cfg = &self.layout.config;
+        let n = points.nrows();
+        let encoded = cfg.encoding().encode(points.view());
+        let mut out = Array2::zeros((n, trunk.outputs()));
+        trunk.forward(encoded.view(), out.view_mut());
+        let direction = cfg.direction_freqs.map(|freqs| Harmonic { freqs }.encode(dirs.view()));
+        let f = cfg.feature_width;
+        let mut x = Array2::zeros((n, colour.inputs()));
+        x.slice_mut(s![.., ..f]).assign(&out.slice(s![.., 1..1 + f]));
+        if let Some(d) = &direction {
+            x.slice_mut(s![.., f..]).assign(d);
+        }
+        let mut rgb = Array2::zeros((n, 3));
+        colour.forward(x.view(), rgb.view_mut());
+        rgb.mapv_inplace(|z| 1.0 / (1.0 + (-z).exp()));
+        FieldValues { geometry: out.slice(s![.., 0..1]).to_owned(), colour: rgb }
+    }
+}
+
+impl RadianceField<f32> for FrozenField {
+    fn eval(&self, points: &Var<f32>, dirs: &Var<f32>) -> FieldOutput<f32> {
+        let v = self.eval_values(points.value().clone(), dirs.value().clone());
+        FieldOutput { geometry: points.constant(v.geometry), colour: points.constant(v.colour) }
+    }
+
+    fn eval_values(&self, points: Array2<f32>, dirs: Array2<f32>) -> FieldValues<f32> {
+        let Some(empty) = &self.empty else { return self.evaluate(points, dirs) };
+        let n = points.nrows();
+        let bounds: Vec<Option<f32>> =
+            points.rows().into_iter().map(|p| empty.bound(Vec3::new(p[0], p[1], p[2]))).collect();
+        let live: Vec<usize> = (0..n).filter(|&i| bounds[i].is_none()).collect();
+        let mut geometry = Array2::zeros((n, 1));
+        let mut colour = Array2::zeros((n, 3));
+        for (i, b) in bounds.iter().enumerate() {
+            if let Some(b) = b {
+                geometry[[i, 0]] = *b;
+            }
+        }
+        if !live.is_empty() {
+            let pick = |a: &Array2<f32>| a.select(nsr_autodiff::ndarray::Axis(0), &live);
+            let v = self.evaluate(pick(&points), pick(&dirs));
+            for (k, &i) in live.iter().enumerate() {
+                geometry[[i, 0]] = v.geometry[[k, 0]];
+                colour.row_mut(i).assign(&v.colour.row(k));
+            }
+        }
+        FieldValues { geometry, colour }
+    }
+
+    fn bounds(&self) -> Aabb {
+        self.bounds
+    }
+}

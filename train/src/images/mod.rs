@@ -1,0 +1,17 @@
+//! Training networks on posed images by volume rendering (the course's part 3, VolSDF, and its NeuS and NeRF
+//! variants): config, the networks as radiance fields, the step and its losses, the task the training driver runs,
+//! and the previews.
+
+mod config;
+mod field;
+mod previews;
+mod saved;
+mod step;
+mod task;
+
+pub use config::{ImagesConfig, ImagesData, RadianceSection};
+pub use field::{EmptySpace, FrozenField, TapeField};
+pub use previews::{render_colour, render_geometry};
+pub use saved::{SavedImages, load_networks};
+pub use step::{GeometryWeights, ImageBatch, ImageLosses, loss_var, pretrain_step, tape_step};
+pub use task::{ImagesEvaluation, ImagesOutcome, ImagesTask, Summary, train_images};

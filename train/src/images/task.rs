@@ -1,0 +1,232 @@
+//! The `train_images` flow top to bottom: posed images -> networks -> the driver's loop over this task's steps
+//! (a batch of rays from the training views, rendered on the tape, the colour and geometry losses) -> PSNR on the
+//! held-out views, the colour and geometry turntables and the mesh.
+
+use super::config::ImagesConfig;
+use super::field::FrozenField;
+use super::previews::{render_colour, render_geometry};
+use super::saved::SavedImages;
+use super::step::{GeometryWeights, ImageBatch, ImageLosses, pretrain_step, tape_step};
+use crate::data::posed::{PosedDataset, ViewSelection};
+use crate::driver::{LossTerms, RunFiles, Task, TaskSummary, train};
+use crate::eval::{mean_psnr, psnr};
+use crate::model::{NeuralSdf, RadianceNetwork};
+use crate::points::uniform_points;
+use crate::{Error, Result, RunRng};
+use nsr_autodiff::ParamSet;
+use nsr_render::Camera;
+use nsr_render::config::Turntable;
+use nsr_render::mesh::{MarchingCubes, PlyFormat, save_ply};
+use nsr_render::volume::{VolumeSettings, render_image};
+use nsr_sdf::{Aabb, Vec3};
+use rand::SeedableRng;
+use serde::Serialize;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A finished `train_images` run (also written as `<out>/part_3_summary.json`).
+pub type Summary = TaskSummary<ImagesTask>;
+
+/// Trains the config, writing the turntables, the mesh, checkpoints and the summary under `out`.
+pub fn train_images(cfg: &ImagesConfig, out: &Path) -> Result<Summary> {
+    cfg.validate()?;
+    let settings = cfg.renderer.settings(&cfg.sampler)?;
+    let data = PosedDataset::load(&cfg.dataset_dir(), &cfg.posed_options())?;
+    let [w, h] = cfg.data.image_size;
+    let cameras = cfg.cameras.turntable(Turntable::VOLUME).cameras(w, h)?;
+    let t = &cfg.training;
+    let mut rng = RunRng::seed_from_u64(cfg.seed);
+    let net = RadianceNetwork::new(cfg.implicit_function.network(), t.init, &mut rng)?;
+    let mut task = ImagesTask {
+        bounds: Aabb::new(Vec3::from(t.bounds[0]), Vec3::from(t.bounds[1])),
+        scene: cfg.scene_bounds(),
+        weights: if cfg.has_surface() {
+            GeometryWeights { inter: t.inter_weight, eikonal: t.eikonal_weight }
+        } else {
+            GeometryWeights { inter: 0.0, eikonal: 0.0 }
+        },
+        cfg: cfg.clone(),
+        out: out.to_path_buf(),
+        data,
+        net,
+        settings,
+        cameras,
+    };
+    let files = RunFiles { checkpoints: t.checkpoint_dir(out, "images"), summary: out.join("part_3_summary.json") };
+    train(&mut task, rng, t, &files)
+}
+
+/// Training networks on posed images by volume rendering, as the driver runs it.
+pub struct ImagesTask {
+    cfg: ImagesConfig,
+    out: PathBuf,
+    data: PosedDataset,
+    net: RadianceNetwork,
+    settings: VolumeSettings,
+    cameras: Vec<Camera>,
+    /// Where random points for the geometry terms are drawn (`training.bounds`).
+    bounds: Aabb,
+    /// Where the scene lies (`data.bounds`).
+    scene: Aabb,
+    weights: GeometryWeights,
+}
+
+/// The timeline's measurement: PSNR on the held-out views.
+#[derive(Clone, Debug, Serialize)]
+pub struct ImagesEvaluation {
+    /// Mean over the held-out views, dB.
+    pub psnr: f64,
+    /// Per view, in the order of the held-out file indices.
+    pub views: Vec<f64>,
+}
+
+impl fmt::Display for ImagesEvaluation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "PSNR {:.2} dB on {} held-out views", self.psnr, self.views.len())
+    }
+}
+
+/// What a finished run produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct ImagesOutcome {
+    /// Which views trained and which were held out (file indices).
+    pub selection: ViewSelection,
+    /// PSNR on the held-out views at the end (none without held-out views).
+    pub held_out: Option<ImagesEvaluation>,
+    /// The mesh of the zero level set (none for a raw density).
+    pub mesh: Option<PathBuf>,
+    /// Its triangle count.
+    pub mesh_triangles: usize,
+}
+
+impl LossTerms for ImageLosses {
+    fn total(&self) -> f32 {
+        self.total
+    }
+
+    fn terms(&self) -> Vec<(&'static str, f32)> {
+        vec![("colour", self.colour), ("inter", self.inter), ("eikonal", self.eikonal), ("total", self.total)]
+    }
+
+    fn message(&self) -> String {
+        format!("loss {:.5} psnr {:.2}", self.total, self.psnr)
+    }
+}
+
+impl ImagesTask {
+    /// The networks frozen for rendering.
+    fn frozen(&self) -> FrozenField {
+        FrozenField::new(&self.net, self.scene, None)
+    }
+
+    fn held_out_psnr(&self, field: &FrozenField) -> Result<Option<ImagesEvaluation>> {
+        let held = self.data.held_out_views();
+        if held.is_empty() {
+            return Ok(None);
+        }
+        let renders: Vec<Vec<f32>> = held
+            .iter()
+            .map(|v| {
+                let img = render_image(field, v.camera(), &self.settings);
+                img.pixels.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
+            })
+            .collect();
+        let views =
+            renders.iter().zip(held).map(|(r, v)| psnr(r, v.image())).collect::<std::result::Result<Vec<_>, _>>()?;
+        let mean = mean_psnr(renders.iter().zip(held).map(|(r, v)| (&r[..], v.image())))?;
+        Ok(Some(ImagesEvaluation { psnr: mean, views }))
+    }
+
+    fn render_to(&self, field: &FrozenField) -> Result<PathBuf> {
+        let gif = self.out.join("part_3.gif");
+        render_colour(field, &self.cameras, &self.settings, &gif)?;
+        if self.cfg.has_surface() {
+            render_geometry(&self.net, self.scene, &self.cameras, &self.out.join("part_3_geometry.gif"))?;
+        }
+        Ok(gif)
+    }
+}
+
+impl Task for ImagesTask {
+    type Losses = ImageLosses;
+    type Evaluation = ImagesEvaluation;
+    type Outcome = ImagesOutcome;
+
+    fn name(&self) -> &'static str {
+        "images"
+    }
+
+    fn params(&self) -> &ParamSet<f32> {
+        &self.net.params
+    }
+
+    fn params_mut(&mut self) -> &mut ParamSet<f32> {
+        &mut self.net.params
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        let run = SavedImages {
+            images: self.cfg.clone(),
+            network: self.net.config().clone(),
+            bounds: [self.scene.min.into(), self.scene.max.into()],
+        };
+        serde_json::to_value(run).expect("runs serialise")
+    }
+
+    fn check_resume(&self, saved: &serde_json::Value, path: &Path) -> Result<()> {
+        let saved = SavedImages::from_json(saved, path)?;
+        if saved.network != *self.net.config() {
+            return Err(Error::Incompatible {
+                path: path.into(),
+                problem: format!(
+                    "was trained with networks {:?}, the config asks for {:?}",
+                    saved.network,
+                    self.net.config()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// An epoch is one step per training view (each step draws its rays from all of them).
+    fn begin_epoch(&mut self, _rng: &mut RunRng) -> usize {
+        self.data.train_views().len()
+    }
+
+    fn step(&mut self, rng: &mut RunRng) -> ImageLosses {
+        let n = self.cfg.training.batch_size;
+        let random = if self.cfg.has_surface() { n } else { 0 };
+        let batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
+        let bg = self.settings.background;
+        tape_step(&mut self.net, &batch, &self.settings.density, &self.weights, bg)
+    }
+
+    fn pretrain_step(&mut self, rng: &mut RunRng) -> f32 {
+        let x = uniform_points(rng, &self.bounds, self.cfg.training.batch_size);
+        pretrain_step(&mut self.net, &x)
+    }
+
+    fn evaluate(&mut self) -> Result<Option<ImagesEvaluation>> {
+        self.held_out_psnr(&self.frozen())
+    }
+
+    fn render(&mut self) -> Result<PathBuf> {
+        self.render_to(&self.frozen())
+    }
+
+    fn finish(&mut self) -> Result<ImagesOutcome> {
+        let field = self.frozen();
+        let (mesh, mesh_triangles) = if self.cfg.has_surface() {
+            let sdf = NeuralSdf::new(&self.net.distance_network(), self.scene);
+            let mesh = MarchingCubes::new(self.cfg.training.mesh_resolution, self.scene).extract(&sdf)?;
+            let path = self.out.join("part_3.ply");
+            save_ply(&mesh, &path, PlyFormat::BinaryLittleEndian)?;
+            (Some(path), mesh.triangles.len())
+        } else {
+            (None, 0)
+        };
+        let held_out = self.held_out_psnr(&field)?;
+        self.render_to(&field)?;
+        Ok(ImagesOutcome { selection: self.data.selection().clone(), held_out, mesh, mesh_triangles })
+    }
+}
