@@ -26,6 +26,11 @@ sampler:
   n_pts_per_ray: 128
   min_depth: 2.0
   max_depth: 6.0
+  n_importance: 0
+  # The toolkit's step: only samples whose density matters go on the tape (false: all 128, as the course).
+  skip_empty: true
+  skip_below: 1.0e-4
+  occupancy_interval: 16
 
 training:
   num_epochs: 250

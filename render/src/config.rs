@@ -279,6 +279,46 @@ pub struct SamplerSection {
     /// Importance samples per ray drawn from the stratified pass's weights (0: none).
     #[serde(default)]
     pub n_importance: usize,
+    /// Training evaluates on the tape only the samples whose density matters: a coarse pass without gradients
+    /// (empty space answered by an occupancy grid) finds them; the others' optical depth is kept as a constant.
+    /// `false` puts every sample on the tape, as the course does.
+    #[serde(default = "yes")]
+    pub skip_empty: bool,
+    /// With `skip_empty`, samples whose optical depth is below this get no gradient.
+    #[serde(default = "default_skip_below")]
+    pub skip_below: f32,
+    /// With `skip_empty`, training steps between rebuilds of the occupancy grid from the current SDF.
+    #[serde(default = "default_occupancy_interval")]
+    pub occupancy_interval: usize,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_skip_below() -> f32 {
+    1e-4
+}
+fn default_occupancy_interval() -> usize {
+    16
+}
+
+impl SamplerSection {
+    /// Checks the training-only keys (the others are checked with the renderer's, [`VolumeRendererSection::settings`]).
+    pub fn validate_skipping(&self) -> Result<()> {
+        if !(self.skip_below.is_finite() && (0.0..1.0).contains(&self.skip_below)) {
+            return Err(Error::Setting {
+                key: "sampler.skip_below",
+                expected: format!("an optical depth in [0, 1), got {}", self.skip_below),
+            });
+        }
+        if self.occupancy_interval == 0 {
+            return Err(Error::Setting {
+                key: "sampler.occupancy_interval",
+                expected: "an integer >= 1, got 0".into(),
+            });
+        }
+        Ok(())
+    }
 }
 
 impl VolumeRendererSection {
@@ -366,6 +406,9 @@ mod tests {
             min_depth: 2.0,
             max_depth: 6.0,
             n_importance: 0,
+            skip_empty: true,
+            skip_below: 1e-4,
+            occupancy_interval: 16,
         };
         assert_eq!(r.settings(&sampler).unwrap(), VolumeSettings::default());
         let neus = VolumeRendererSection { use_neus_naive: true, s_value: 20.0, ..r.clone() };

@@ -107,9 +107,18 @@ impl Aabb {
         2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
     }
 
+    /// Whether `p` lies in the box (its faces included); never for NaN coordinates.
+    pub fn contains(&self, p: Vec3) -> bool {
+        (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
+    }
+
     /// The parameter interval `[t_enter, t_exit]` where the ray `o + t d` is inside the box
-    /// (slab method), or `None` when it misses. `inv_d` is `1 / d` per component.
+    /// (slab method), or `None` when it misses (always for an empty box). `inv_d` is `1 / d` per component.
     pub fn ray_interval(&self, o: Vec3, inv_d: Vec3) -> Option<(f32, f32)> {
+        if self.is_empty() {
+            // The slabs of min = +inf, max = -inf would give (-inf, inf): a hit.
+            return None;
+        }
         let mut t0 = f32::NEG_INFINITY;
         let mut t1 = f32::INFINITY;
         for i in 0..3 {
@@ -120,5 +129,21 @@ impl Aabb {
             t1 = t1.min(a.max(b));
         }
         (t0 <= t1).then_some((t0, t1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rays_meet_boxes_and_never_the_empty_box() {
+        let b = Aabb::new(Vec3::repeat(-1.0), Vec3::repeat(1.0));
+        let (o, d) = (Vec3::new(-3.0, 0.5, 0.0), Vec3::x());
+        let inv = d.map(|v| 1.0 / v);
+        assert_eq!(b.ray_interval(o, inv), Some((2.0, 4.0)));
+        assert_eq!(Aabb::empty().ray_interval(o, inv), None);
+        assert!(b.contains(Vec3::new(1.0, -1.0, 0.0)) && !b.contains(Vec3::new(1.0, f32::NAN, 0.0)));
+        assert!(!Aabb::empty().contains(Vec3::zeros()));
     }
 }

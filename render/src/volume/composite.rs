@@ -45,13 +45,41 @@ pub fn composite<T: Real>(
     background: [T; 3],
     normals: Option<&Var<T>>,
 ) -> Composited<T> {
+    composite_partial(tau, colour, t, background, normals, None)
+}
+
+/// The optical depth of the samples of each ray that [`composite_partial`] is not given (left out as
+/// negligible): light is still attenuated by it, though it adds no colour.
+pub struct Passed<'a, T: Real> {
+    /// `R x S`: the left-out optical depth before each given sample.
+    pub before: &'a Var<T>,
+    /// `R x 1`: all of it, the last given sample's included (what lies in front of the background).
+    pub total: &'a Var<T>,
+}
+
+/// [`composite`] of some of each ray's samples: `passed` (when given) is the optical depth of the others, so
+/// `T_i = exp(-sum_{j<i} tau_j - before_i)` and `T_S = exp(-sum tau - total)`. With every left-out sample's
+/// `tau` below `eps`, the weights differ from compositing all samples by at most their number times `eps`.
+pub fn composite_partial<T: Real>(
+    tau: &Var<T>,
+    colour: &Var<T>,
+    t: &Var<T>,
+    background: [T; 3],
+    normals: Option<&Var<T>>,
+    passed: Option<Passed<'_, T>>,
+) -> Composited<T> {
     let (r, s) = tau.shape();
     assert_eq!(t.shape(), (r, s), "composite: depths must be R x S like tau");
     assert_eq!(colour.shape(), (r * s, 3), "composite: colours must be (R S) x 3");
-    let transmitted = tau.cumsum(1, true).neg().exp();
+    let (mut before, mut total) = (tau.cumsum(1, true), tau.sum_axis(1));
+    if let Some(p) = passed {
+        assert_eq!((p.before.shape(), p.total.shape()), ((r, s), (r, 1)), "composite: passed depths' shapes");
+        (before, total) = (before.add(p.before), total.add(p.total));
+    }
+    let transmitted = before.neg().exp();
     let alpha = tau.neg().expm1().neg();
     let weights = transmitted.mul(&alpha);
-    let transmittance = tau.sum_axis(1).neg().exp();
+    let transmittance = total.neg().exp();
     let bg = tau.constant(nsr_autodiff::ndarray::Array2::from_shape_fn((1, 3), |(_, c)| background[c]));
     Composited {
         colour: ray_sum(&weights, colour).add(&transmittance.mul(&bg)),
@@ -80,6 +108,39 @@ mod tests {
     use super::*;
     use nsr_autodiff::Tape;
     use nsr_autodiff::ndarray::{Array2, array};
+
+    #[test]
+    fn passing_over_samples_attenuates_as_compositing_them_with_no_colour() {
+        // Three samples, the middle one left out: compositing the outer two with its optical depth passed equals
+        // compositing all three with the middle one's weight dropped.
+        let tape = Tape::<f64>::new();
+        let tau = tape.constant(array![[0.3, 0.2, 0.5]]);
+        let colour = tape.constant(array![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        let t = tape.constant(array![[1.0, 2.0, 3.0]]);
+        let full = composite(&tau, &colour, &t, [0.5; 3], None);
+        let outer = tape.constant(array![[0.3, 0.5]]);
+        let outer_colour = tape.constant(array![[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
+        let (before, total) = (tape.constant(array![[0.0, 0.2]]), tape.constant(array![[0.2]]));
+        let part = composite_partial(
+            &outer,
+            &outer_colour,
+            &tape.constant(array![[1.0, 3.0]]),
+            [0.5; 3],
+            None,
+            Some(Passed { before: &before, total: &total }),
+        );
+        let w = full.weights.value();
+        let expected = [w[[0, 0]], w[[0, 2]]];
+        for (a, b) in part.weights.value().iter().zip(expected) {
+            assert!((a - b).abs() < 1e-15, "{a} vs {b}");
+        }
+        let red_blue = |c: &Array2<f64>| [c[[0, 0]], c[[0, 2]]];
+        let bg = 0.5 * full.transmittance.item();
+        assert_eq!(part.transmittance.item(), full.transmittance.item());
+        let (p, f) = (red_blue(part.colour.value()), red_blue(full.colour.value()));
+        assert!((p[0] - f[0]).abs() < 1e-15 && (p[1] - f[1]).abs() < 1e-15);
+        assert!((part.colour.value()[[0, 1]] - bg).abs() < 1e-15, "no green: the middle sample is only passed");
+    }
 
     #[test]
     fn two_samples_by_hand() {

@@ -28,7 +28,7 @@ mod sdf_field;
 mod settings;
 
 pub use batch::{BatchRender, render_batch};
-pub use composite::{Composited, composite};
+pub use composite::{Composited, Passed, composite, composite_partial};
 pub use density::{Density, DensityKind, Nerf, NeusNaive, NeusUnbiased, Positive, VolSdf};
 pub use field::{FieldOutput, FieldValues, RadianceField};
 pub use image::{VolumeImage, VolumeRays, render_image, render_rays};

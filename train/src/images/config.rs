@@ -167,6 +167,7 @@ impl ImagesConfig {
             return bad("training.normal_weight", "0 (image training has no normals to fit)".into());
         }
         self.renderer.settings(&self.sampler)?;
+        self.sampler.validate_skipping()?;
         self.training.validate()?;
         self.implicit_function.network().validate("implicit_function")
     }

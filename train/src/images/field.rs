@@ -26,25 +26,34 @@ impl<T: Real> RadianceField<T> for TapeField<'_, T> {
     }
 }
 
-/// Where a frozen field answers without its networks: an occupancy grid over the trunk's distance, and the
-/// distance beyond which the density is negligible.
+/// The geometry value given to points outside the scene box: far outside any surface, so no density (finite, so
+/// no density formula meets an infinity).
+pub const OUTSIDE_SCENE: f32 = 1e3;
+
+/// Where a frozen field answers without its networks: outside the scene box, and where an occupancy grid over
+/// the trunk's distance proves a point farther outside the surface than the density's margin.
 pub struct EmptySpace {
-    /// The grid (built from the trunk's distance network).
+    /// The grid (built from the trunk's distance network over the scene box).
     pub grid: OccupancyGrid,
+    /// The scene box: the scene lies in it (`data.bounds`), so outside it there is nothing to render.
+    pub scene: Aabb,
     /// Points the grid proves at least this far outside the surface get that bound as their geometry and no
     /// colour: the density there adds at most the renderer's threshold of optical depth per sample.
     pub margin: f32,
 }
 
 impl EmptySpace {
-    /// A grid over `bounds` for the trunk of `net`, skipping space more than `margin` outside its surface.
-    pub fn build(net: &RadianceNetwork, bounds: Aabb, settings: GridSettings, margin: f32) -> Self {
-        let sdf = NeuralSdf::new(&net.distance_network(), bounds);
-        Self { grid: OccupancyGrid::build(&sdf, bounds, settings, sdf.sampled_slope()), margin }
+    /// A grid over `scene` for the trunk of `net`, skipping space more than `margin` outside its surface.
+    pub fn build(net: &RadianceNetwork, scene: Aabb, settings: GridSettings, margin: f32) -> Self {
+        let sdf = NeuralSdf::new(&net.distance_network(), scene);
+        Self { grid: OccupancyGrid::build(&sdf, scene, settings, sdf.sampled_slope()), scene, margin }
     }
 
     /// The geometry value the grid vouches for at `p`, when `p` is in empty space.
-    fn bound(&self, p: Vec3) -> Option<f32> {
+    pub(crate) fn bound(&self, p: Vec3) -> Option<f32> {
+        if !self.scene.contains(p) {
+            return Some(OUTSIDE_SCENE);
+        }
         self.grid.bound(p).filter(|&b| b > self.margin)
     }
 }

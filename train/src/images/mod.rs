@@ -6,6 +6,7 @@ mod config;
 mod field;
 mod previews;
 mod saved;
+mod selection;
 mod step;
 mod task;
 
@@ -13,5 +14,6 @@ pub use config::{ImagesConfig, ImagesData, RadianceSection};
 pub use field::{EmptySpace, FrozenField, TapeField};
 pub use previews::{render_colour, render_geometry};
 pub use saved::{SavedImages, load_networks};
+pub use selection::Selection;
 pub use step::{GeometryWeights, ImageBatch, ImageLosses, loss_var, pretrain_step, tape_step};
 pub use task::{ImagesEvaluation, ImagesOutcome, ImagesTask, Summary, train_images};

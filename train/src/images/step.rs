@@ -3,14 +3,17 @@
 //! on random points in the bounds, as the course trains VolSDF.
 
 use super::field::TapeField;
+use super::selection::Selection;
 use crate::RunRng;
 use crate::data::posed::PosedDataset;
 use crate::model::RadianceNetwork;
 use crate::points::{INTER_SHARPNESS, uniform_points};
 use nsr_autodiff::ndarray::Array2;
-use nsr_autodiff::{Real, Tape, Var, grad};
+use nsr_autodiff::{Real, Tape, Var, concat, grad};
 use nsr_render::Ray;
-use nsr_render::volume::{DensityKind, RaySamples, Stratified, render_batch};
+use nsr_render::volume::{
+    Density, DensityKind, Passed, RadianceField, RaySamples, Stratified, composite_partial, render_batch,
+};
 use nsr_sdf::{Aabb, Vec3};
 use serde::Serialize;
 
@@ -75,11 +78,13 @@ impl ImageBatch {
 }
 
 /// The losses of `batch` on the tape of `w` (the network's parameters there): the total to differentiate and
-/// the terms. Generic over the float so the f64 gradient checks run this code.
+/// the terms. Every sample is rendered on the tape, or only those `selection` keeps (the others' optical depth
+/// passed as constants). Generic over the float so the f64 gradient checks run this code.
 pub fn loss_var<T: Real>(
     net: &RadianceNetwork,
     w: &[Var<T>],
     batch: &ImageBatch,
+    selection: Option<&Selection>,
     density: &DensityKind,
     weights: &GeometryWeights,
     background: [f32; 3],
@@ -87,9 +92,13 @@ pub fn loss_var<T: Real>(
     let tape = w[0].tape().clone();
     let c = |v: f32| T::from_f64(v as f64);
     let field = TapeField { net, w };
-    let rendered = render_batch(&tape, &field, density, &batch.rays, &batch.samples, background.map(c));
+    let bg = background.map(c);
+    let rendered = match selection {
+        None => render_batch(&tape, &field, density, &batch.rays, &batch.samples, bg).composited.colour,
+        Some(sel) => render_selected(&tape, &field, density, batch, sel, bg),
+    };
     let target = tape.constant(batch.colours.mapv(c));
-    let colour = rendered.composited.colour.sub(&target).square().mean();
+    let colour = rendered.sub(&target).square().mean();
     let value = |v: &Var<T>| v.item().to_f64() as f32;
     let mut terms = ImageLosses { colour: value(&colour), ..ImageLosses::default() };
     terms.psnr = -10.0 * terms.colour.max(1e-10).log10();
@@ -107,17 +116,73 @@ pub fn loss_var<T: Real>(
     (total, terms)
 }
 
-/// The losses and their gradients on the generic tape, left in the network's parameters.
+/// The colours (`R x 3`) of `batch`'s rays from the samples `sel` keeps, on the tape: the kept samples evaluated in
+/// one field call, their optical depths laid out `R x K` (empty slots hold none), composited with the passed
+/// samples' optical depth.
+fn render_selected<T: Real, F: RadianceField<T>>(
+    tape: &Tape<T>,
+    field: &F,
+    density: &DensityKind,
+    batch: &ImageBatch,
+    sel: &Selection,
+    bg: [T; 3],
+) -> Var<T> {
+    assert_eq!(Density::<T>::lookahead(density), 0, "kept samples are composited without their neighbours");
+    let (r, s) = batch.samples.t.dim();
+    let k = sel.per_ray;
+    let c = |v: f32| T::from_f64(v as f64);
+    if k == 0 {
+        // No ray keeps a sample: only the background, seen through the passed optical depth.
+        return tape
+            .constant(Array2::from_shape_fn((r, 3), |(ray, ch)| c((-sel.total[[ray, 0]]).exp() * bg_f32(bg, ch))));
+    }
+    let at = |index: usize| (index / s, index % s);
+    // In f64 and rounded once, as `render_batch` places its points.
+    let points = tape.var(Array2::from_shape_fn((sel.kept.len(), 3), |(j, ch)| {
+        let (ray, i) = at(sel.kept[j]);
+        let ray_ = &batch.rays[ray];
+        T::from_f64(ray_.origin[ch] as f64 + batch.samples.t[[ray, i]] as f64 * ray_.dir[ch] as f64)
+    }));
+    let dirs =
+        tape.constant(Array2::from_shape_fn((sel.kept.len(), 3), |(j, ch)| c(batch.rays[at(sel.kept[j]).0].dir[ch])));
+    let out = field.eval(&points, &dirs);
+    let delta = tape.constant(Array2::from_shape_fn((sel.kept.len(), 1), |(j, _)| {
+        let (ray, i) = at(sel.kept[j]);
+        c(batch.samples.delta[[ray, i]])
+    }));
+    let tau = density.optical_depth(&out.geometry, &delta);
+    let pad = |v: &Var<T>, width: usize| {
+        concat(&[v, &tape.constant(Array2::zeros((1, width)))], 0).index_select(0, &sel.slots)
+    };
+    let tau = pad(&tau, 1).reshape((r, k));
+    let colour = pad(&out.colour, 3);
+    let t = tape.constant(Array2::from_shape_fn((r, k), |(ray, j)| match sel.slots[ray * k + j] {
+        m if m < sel.kept.len() => c(batch.samples.t[at(sel.kept[m])]),
+        _ => T::zero(),
+    }));
+    let before = tape.constant(sel.before.mapv(c));
+    let total = tape.constant(sel.total.mapv(c));
+    composite_partial(&tau, &colour, &t, bg, None, Some(Passed { before: &before, total: &total })).colour
+}
+
+/// Channel `ch` of a background colour, in `f32`.
+fn bg_f32<T: Real>(bg: [T; 3], ch: usize) -> f32 {
+    bg[ch].to_f64() as f32
+}
+
+/// The losses and their gradients on the generic tape, left in the network's parameters (every sample on the
+/// tape, or those `selection` keeps).
 pub fn tape_step(
     net: &mut RadianceNetwork,
     batch: &ImageBatch,
+    selection: Option<&Selection>,
     density: &DensityKind,
     weights: &GeometryWeights,
     background: [f32; 3],
 ) -> ImageLosses {
     let tape = Tape::new();
     let w = net.params.leaves(&tape);
-    let (total, terms) = loss_var(net, &w, batch, density, weights, background);
+    let (total, terms) = loss_var(net, &w, batch, selection, density, weights, background);
     let grads = grad(&[&total], &w.iter().collect::<Vec<_>>(), false).expect("weights are on the tape");
     drop(w);
     net.params.zero_grad();

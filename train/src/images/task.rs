@@ -3,9 +3,10 @@
 //! held-out views, the colour and geometry turntables and the mesh.
 
 use super::config::ImagesConfig;
-use super::field::FrozenField;
+use super::field::{EmptySpace, FrozenField};
 use super::previews::{render_colour, render_geometry};
 use super::saved::SavedImages;
+use super::selection::Selection;
 use super::step::{GeometryWeights, ImageBatch, ImageLosses, pretrain_step, tape_step};
 use crate::data::posed::{PosedDataset, ViewSelection};
 use crate::driver::{LossTerms, RunFiles, Task, TaskSummary, train};
@@ -15,8 +16,10 @@ use crate::points::uniform_points;
 use crate::{Error, Result, RunRng};
 use nsr_autodiff::ParamSet;
 use nsr_render::Camera;
+use nsr_render::accel::GridSettings;
 use nsr_render::config::Turntable;
 use nsr_render::mesh::{MarchingCubes, PlyFormat, save_ply};
+use nsr_render::volume::Density;
 use nsr_render::volume::{VolumeSettings, render_image};
 use nsr_sdf::{Aabb, Vec3};
 use rand::SeedableRng;
@@ -51,6 +54,8 @@ pub fn train_images(cfg: &ImagesConfig, out: &Path) -> Result<Summary> {
         net,
         settings,
         cameras,
+        empty: None,
+        empty_age: 0,
     };
     let files = RunFiles { checkpoints: t.checkpoint_dir(out, "images"), summary: out.join("part_3_summary.json") };
     train(&mut task, rng, t, &files)
@@ -69,6 +74,16 @@ pub struct ImagesTask {
     /// Where the scene lies (`data.bounds`).
     scene: Aabb,
     weights: GeometryWeights,
+    /// The occupancy grid of the current SDF that training skips empty space with, and the steps since it was
+    /// built.
+    empty: Option<EmptySpace>,
+    empty_age: usize,
+}
+
+/// The occupancy grid training skips samples with: coarser than the tracer's (it is rebuilt every
+/// `sampler.occupancy_interval` steps), 32 cells along the scene box split 2 ways where the surface may be.
+fn training_grid() -> GridSettings {
+    GridSettings { resolution: 32, subdivision: 2, ..GridSettings::default() }
 }
 
 /// The timeline's measurement: PSNR on the held-out views.
@@ -114,9 +129,27 @@ impl LossTerms for ImageLosses {
 }
 
 impl ImagesTask {
-    /// The networks frozen for rendering.
+    /// Whether steps evaluate only the samples that matter (`sampler.skip_empty`): a surface, and a density
+    /// that reads no neighbouring samples.
+    fn skipping(&self) -> bool {
+        self.cfg.sampler.skip_empty && self.cfg.has_surface() && Density::<f32>::lookahead(&self.settings.density) == 0
+    }
+
+    /// The SDF level beyond which a sample adds less than `sampler.skip_below` optical depth (jittered samples
+    /// are up to two bins apart).
+    fn empty_margin(&self, eps: f32) -> f32 {
+        let length = 2.0 * self.settings.stratified().bin_width();
+        self.settings.density.margin(eps.max(f32::MIN_POSITIVE), length).unwrap_or(f32::INFINITY)
+    }
+
+    /// The networks frozen for rendering, skipping empty space where the density adds less than the renderer's
+    /// termination threshold of optical depth per sample.
     fn frozen(&self) -> FrozenField {
-        FrozenField::new(&self.net, self.scene, None)
+        let empty = self.cfg.has_surface().then(|| {
+            let margin = self.empty_margin(self.settings.termination);
+            EmptySpace::build(&self.net, self.scene, GridSettings::default(), margin)
+        });
+        FrozenField::new(&self.net, self.scene, empty)
     }
 
     fn held_out_psnr(&self, field: &FrozenField) -> Result<Option<ImagesEvaluation>> {
@@ -197,8 +230,29 @@ impl Task for ImagesTask {
         let n = self.cfg.training.batch_size;
         let random = if self.cfg.has_surface() { n } else { 0 };
         let batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
-        let bg = self.settings.background;
-        tape_step(&mut self.net, &batch, &self.settings.density, &self.weights, bg)
+        let (bg, density) = (self.settings.background, self.settings.density);
+        if !self.skipping() {
+            return tape_step(&mut self.net, &batch, None, &density, &self.weights, bg);
+        }
+        let sampler = &self.cfg.sampler;
+        if self.empty.is_none() || self.empty_age >= sampler.occupancy_interval {
+            let margin = self.empty_margin(sampler.skip_below);
+            self.empty = Some(EmptySpace::build(&self.net, self.scene, training_grid(), margin));
+            self.empty_age = 0;
+        }
+        self.empty_age += 1;
+        let sdf = NeuralSdf::new(&self.net.distance_network(), self.scene);
+        let termination = self.settings.termination;
+        let selection = Selection::coarse(
+            &sdf,
+            self.empty.as_ref(),
+            &density,
+            &batch.rays,
+            &batch.samples,
+            sampler.skip_below,
+            termination,
+        );
+        tape_step(&mut self.net, &batch, Some(&selection), &density, &self.weights, bg)
     }
 
     fn pretrain_step(&mut self, rng: &mut RunRng) -> f32 {

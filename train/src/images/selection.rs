@@ -1,0 +1,133 @@
+//! Which samples of a training batch get gradients: a coarse pass without a tape finds, per ray, the samples whose
+//! optical depth is not negligible before the ray is opaque; only those are evaluated on the tape.
+//!
+//! The coarse pass asks the trunk's distance network (fused inference path) for the geometry at every sample that
+//! the occupancy grid does not prove far outside the surface (those get the grid's bound), and turns it into
+//! optical depth with the run's density. A sample is **kept** when its optical depth is at least
+//! `sampler.skip_below` and the transmittance in front of it at least `renderer.termination_threshold`. The
+//! others are **passed**: their optical depth still attenuates the light behind them
+//! ([`nsr_render::volume::Passed`]), so the forward pass is the full composite up to the colour of passed
+//! samples, whose weights are at most `skip_below` each (or lie behind the termination threshold). What the
+//! gradient loses is `d tau / d geometry` at passed samples, which for VolSDF and NeuS is at most `tau / beta`
+//! (`s tau`), so small where `tau` is.
+
+use super::field::EmptySpace;
+use nsr_autodiff::Tape;
+use nsr_autodiff::ndarray::Array2;
+use nsr_render::Ray;
+use nsr_render::volume::{Density, DensityKind, RaySamples};
+use nsr_sdf::{Points, Sdf, Vec3};
+
+/// The samples of a batch to evaluate on the tape, laid out `R x K` (`K` the most any ray keeps).
+pub struct Selection {
+    /// Index of each kept sample in the batch's `R x S` samples (`r S + i`), ray after ray.
+    pub kept: Vec<usize>,
+    /// Kept samples per ray slot: `R K` entries, each an index into `kept` or `kept.len()` for an empty slot.
+    pub slots: Vec<usize>,
+    /// Slots per ray.
+    pub per_ray: usize,
+    /// `R x K`: the passed optical depth before each slot (0 for empty slots).
+    pub before: Array2<f32>,
+    /// `R x 1`: all passed optical depth of each ray.
+    pub total: Array2<f32>,
+}
+
+impl Selection {
+    /// Selects the samples of `rays` at `samples` whose optical depth under `density` (geometry from `sdf`, or
+    /// the grid's bound in the empty space `empty`) is at least `min_tau` and which lie in front of
+    /// transmittance `termination`.
+    pub fn coarse<S: Sdf>(
+        sdf: &S,
+        empty: Option<&EmptySpace>,
+        density: &DensityKind,
+        rays: &[Ray],
+        samples: &RaySamples,
+        min_tau: f32,
+        termination: f32,
+    ) -> Self {
+        let (r, s) = samples.t.dim();
+        let mut geometry = vec![0.0f32; r * s];
+        let (mut x, mut y, mut z, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (k, g) in geometry.iter_mut().enumerate() {
+            let ray = &rays[k / s];
+            let p: Vec3 = ray.origin + ray.dir * samples.t[[k / s, k % s]];
+            match empty.and_then(|e| e.bound(p)) {
+                Some(b) => *g = b,
+                None => {
+                    live.push(k);
+                    (x.push(p.x), y.push(p.y), z.push(p.z));
+                }
+            }
+        }
+        let mut d = vec![0.0; live.len()];
+        if !live.is_empty() {
+            sdf.distance_batch(Points::new(&x, &y, &z), &mut d);
+        }
+        for (&k, &v) in live.iter().zip(&d) {
+            geometry[k] = v;
+        }
+        let tape = Tape::<f32>::new();
+        let tau = tape.no_grad(|| {
+            let g = tape.constant(Array2::from_shape_vec((r, s), geometry).expect("R x S"));
+            density.optical_depth(&g, &tape.constant(samples.delta.clone())).value().clone()
+        });
+        Self::from_tau(&tau, min_tau, termination)
+    }
+
+    /// The selection of `tau` (`R x S`): see the module docs.
+    pub fn from_tau(tau: &Array2<f32>, min_tau: f32, termination: f32) -> Self {
+        let (r, s) = tau.dim();
+        let mut per_ray: Vec<Vec<(usize, f32)>> = Vec::with_capacity(r);
+        let mut total = Array2::zeros((r, 1));
+        for ray in 0..r {
+            let (mut passed, mut depth, mut keep) = (0.0f32, 0.0f32, Vec::new());
+            for i in 0..s {
+                let v = tau[[ray, i]];
+                if v >= min_tau && (-depth).exp() >= termination {
+                    keep.push((ray * s + i, passed));
+                } else {
+                    passed += v;
+                }
+                depth += v;
+            }
+            total[[ray, 0]] = passed;
+            per_ray.push(keep);
+        }
+        let k = per_ray.iter().map(Vec::len).max().unwrap_or(0);
+        let mut kept = Vec::new();
+        let mut before = Array2::zeros((r, k));
+        let mut slots = Vec::with_capacity(r * k);
+        for (ray, keep) in per_ray.iter().enumerate() {
+            for (j, &(index, b)) in keep.iter().enumerate() {
+                slots.push(kept.len());
+                kept.push(index);
+                before[[ray, j]] = b;
+            }
+            slots.extend(std::iter::repeat_n(usize::MAX, k - keep.len()));
+        }
+        let empty = kept.len();
+        slots.iter_mut().filter(|v| **v == usize::MAX).for_each(|v| *v = empty);
+        Self { kept, slots, per_ray: k, before, total }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nsr_autodiff::ndarray::array;
+
+    #[test]
+    fn keeps_what_matters_and_passes_the_rest() {
+        // Ray 0: a faint sample, two dense ones, then samples behind an opaque wall. Ray 1: nothing dense.
+        let tau = array![[1e-6, 0.5, 20.0, 0.7, 1e-7], [1e-6, 2e-6, 0.0, 1e-6, 3e-6]];
+        let sel = Selection::from_tau(&tau, 1e-4, 1e-3);
+        assert_eq!(sel.kept, [1, 2]);
+        assert_eq!(sel.per_ray, 2);
+        // Ray 0 keeps both slots; ray 1 has two empty ones.
+        assert_eq!(sel.slots, [0, 1, 2, 2]);
+        assert_eq!(sel.before.row(0).to_vec(), [1e-6, 1e-6]);
+        // Passed: everything not kept, the samples behind the wall included.
+        assert!((sel.total[[0, 0]] - (1e-6 + 0.7 + 1e-7)).abs() < 1e-7);
+        assert!((sel.total[[1, 0]] - 7e-6).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,75 @@
+//! The image-training networks as radiance fields: after sphere pretraining the trunk is the unit sphere, so a
+//! volume render of it is opaque in the middle and empty at the corners, with and without empty-space skipping,
+//! and the frozen field (fused inference) equals the tape field.
+
+use nsr_autodiff::Tape;
+use nsr_autodiff::ndarray::Array2;
+use nsr_autodiff::optim::Adam;
+use nsr_render::Camera;
+use nsr_render::accel::GridSettings;
+use nsr_render::volume::{RadianceField, VolumeSettings, render_image};
+use nsr_sdf::{Aabb, Vec3};
+use nsr_train::images::{EmptySpace, FrozenField, TapeField, pretrain_step};
+use nsr_train::model::{Init, RadianceConfig, RadianceNetwork};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+fn sphere_network() -> RadianceNetwork {
+    let cfg = RadianceConfig {
+        harmonic_freqs: 3,
+        trunk_layers: 3,
+        trunk_width: 48,
+        feature_width: 16,
+        colour_layers: 1,
+        colour_width: 16,
+        ..RadianceConfig::spec_volsdf()
+    };
+    let mut rng = Pcg64::seed_from_u64(7);
+    let mut net = RadianceNetwork::new(cfg, Init::Default, &mut rng).unwrap();
+    let mut adam = Adam::new(1e-3);
+    for _ in 0..300 {
+        let x = Array2::from_shape_simple_fn((512, 3), || rng.random_range(-2.0f32..2.0));
+        pretrain_step(&mut net, &x);
+        adam.step(&mut net.params);
+    }
+    net
+}
+
+#[test]
+fn a_pretrained_trunk_renders_its_sphere_with_and_without_skipping() {
+    let net = sphere_network();
+    let scene = Aabb::new(Vec3::repeat(-1.5), Vec3::repeat(1.5));
+    let camera = Camera::look_at(Vec3::new(0.0, -4.0, 0.0), Vec3::zeros(), Vec3::z(), 2.0, 24, 24).unwrap();
+    let settings = VolumeSettings::default();
+    let margin = settings.density.margin(settings.termination, 2.0 * settings.stratified().bin_width()).unwrap();
+    let plain = FrozenField::new(&net, scene, None);
+    let empty = EmptySpace::build(&net, scene, GridSettings::default(), margin);
+    let fast = FrozenField::new(&net, scene, Some(empty));
+    for (name, field) in [("plain", &plain), ("skipping", &fast)] {
+        let img = render_image(field, &camera, &settings);
+        let (centre, corner) = (img.pixels.opacity[12 * 24 + 12], img.pixels.opacity[0]);
+        eprintln!("{name}: opacity {centre} in the middle, {corner} in the corner");
+        assert!(centre > 0.99 && corner < 0.01, "{name}: {centre} / {corner}");
+    }
+    let (a, b) = (render_image(&plain, &camera, &settings), render_image(&fast, &camera, &settings));
+    // Skipping leaves out samples of optical depth below the threshold (1e-4) each: colours agree to a few of them.
+    let worst = a.pixels.colour.iter().zip(&b.pixels.colour).map(|(x, y)| (x - y).amax()).fold(0.0, f32::max);
+    assert!(worst < 1e-2, "skipping changed a colour by {worst}");
+}
+
+#[test]
+fn the_frozen_field_equals_the_tape_field() {
+    let net = sphere_network();
+    let mut rng = Pcg64::seed_from_u64(3);
+    let points = Array2::from_shape_simple_fn((300, 3), || rng.random_range(-1.5f32..1.5));
+    let dirs = Array2::from_shape_fn((300, 3), |(_, j)| if j == 1 { 1.0 } else { 0.0 });
+    let frozen = FrozenField::new(&net, Aabb::new(Vec3::repeat(-2.0), Vec3::repeat(2.0)), None);
+    let fast = frozen.eval_values(points.clone(), dirs.clone());
+    let tape = Tape::<f32>::new();
+    let w = net.params.leaves(&tape);
+    let slow = TapeField { net: &net, w: &w }.eval(&tape.constant(points), &tape.constant(dirs));
+    // The same f32 sums in another order, through 4 layers of <= 48: a few hundred ulps of O(1) values.
+    for (x, y) in fast.geometry.iter().zip(slow.geometry.value()).chain(fast.colour.iter().zip(slow.colour.value())) {
+        assert!((x - y).abs() <= 1e-4, "{x} vs {y}");
+    }
+}
