@@ -6,9 +6,9 @@ use super::field::TapeField;
 use super::selection::Selection;
 use crate::RunRng;
 use crate::data::posed::PosedDataset;
-use crate::model::RadianceNetwork;
-use crate::points::{INTER_SHARPNESS, uniform_points};
-use nsr_autodiff::ndarray::Array2;
+use crate::model::{Activation, RadianceNetwork};
+use crate::points::{Batch, INTER_SHARPNESS, LossWeights, fused_step, uniform_points};
+use nsr_autodiff::ndarray::{Array2, s};
 use nsr_autodiff::{Real, Tape, Var, concat, grad};
 use nsr_render::Ray;
 use nsr_render::volume::{
@@ -79,7 +79,9 @@ impl ImageBatch {
 
 /// The losses of `batch` on the tape of `w` (the network's parameters there): the total to differentiate and
 /// the terms. Every sample is rendered on the tape, or only those `selection` keeps (the others' optical depth
-/// passed as constants). Generic over the float so the f64 gradient checks run this code.
+/// passed as constants); the geometry terms are left out when `geometry` is false (the fused pass computes
+/// them). Generic over the float so the f64 gradient checks run this code.
+#[allow(clippy::too_many_arguments)]
 pub fn loss_var<T: Real>(
     net: &RadianceNetwork,
     w: &[Var<T>],
@@ -88,6 +90,7 @@ pub fn loss_var<T: Real>(
     density: &DensityKind,
     weights: &GeometryWeights,
     background: [f32; 3],
+    geometry: bool,
 ) -> (Var<T>, ImageLosses) {
     let tape = w[0].tape().clone();
     let c = |v: f32| T::from_f64(v as f64);
@@ -103,7 +106,7 @@ pub fn loss_var<T: Real>(
     let mut terms = ImageLosses { colour: value(&colour), ..ImageLosses::default() };
     terms.psnr = -10.0 * terms.colour.max(1e-10).log10();
     let mut total = colour;
-    if batch.random.nrows() > 0 {
+    if geometry && batch.random.nrows() > 0 {
         let x = tape.var(batch.random.mapv(c));
         let d = net.layout.geometry_var(w, &x);
         let [g] = grad(&[&d.sum()], &[&x], true).expect("x is on the tape").try_into().expect("one input");
@@ -170,8 +173,14 @@ fn bg_f32<T: Real>(bg: [T; 3], ch: usize) -> f32 {
     bg[ch].to_f64() as f32
 }
 
-/// The losses and their gradients on the generic tape, left in the network's parameters (every sample on the
-/// tape, or those `selection` keeps).
+/// Whether the geometry terms can take the fused pass: a ReLU trunk (skips are fine).
+pub fn fused_geometry_applies(net: &RadianceNetwork) -> bool {
+    net.config().activation == Activation::Relu
+}
+
+/// The losses and their gradients, left in the network's parameters: the colour term on the tape (every sample,
+/// or those `selection` keeps), the geometry terms by the fused pass of the points fit on the trunk's distance
+/// network when `fused_geometry` (else on the tape too).
 pub fn tape_step(
     net: &mut RadianceNetwork,
     batch: &ImageBatch,
@@ -179,15 +188,40 @@ pub fn tape_step(
     density: &DensityKind,
     weights: &GeometryWeights,
     background: [f32; 3],
+    fused_geometry: bool,
 ) -> ImageLosses {
     let tape = Tape::new();
     let w = net.params.leaves(&tape);
-    let (total, terms) = loss_var(net, &w, batch, selection, density, weights, background);
+    let (total, mut terms) = loss_var(net, &w, batch, selection, density, weights, background, !fused_geometry);
     let grads = grad(&[&total], &w.iter().collect::<Vec<_>>(), false).expect("weights are on the tape");
     drop(w);
     net.params.zero_grad();
     net.params.accumulate(&grads);
+    if fused_geometry && batch.random.nrows() > 0 {
+        let (inter, eikonal) = geometry_step(net, &batch.random, weights);
+        (terms.inter, terms.eikonal) = (inter, eikonal);
+        terms.total += weights.inter * inter + weights.eikonal * eikonal;
+    }
     terms
+}
+
+/// The geometry terms at `random` by the points fit's fused step on the trunk's distance network, their
+/// gradients added to the trunk's (the last layer's geometry column); returns `(inter, eikonal)`.
+fn geometry_step(net: &mut RadianceNetwork, random: &Array2<f32>, weights: &GeometryWeights) -> (f32, f32) {
+    let mut distance = net.distance_network();
+    let none = Array2::zeros((0, 3));
+    let batch = Batch { surface: none.view(), normals: None, random: random.view() };
+    let lw = LossWeights { inter: weights.inter, eikonal: weights.eikonal, normal: 0.0 };
+    let l = fused_step(&mut distance, &batch, &lw);
+    let last = distance.params.len() - 2;
+    for (k, (q, p)) in net.params.iter_mut().zip(distance.params.iter()).enumerate() {
+        let mut g = q.grad_mut().view_mut();
+        if k >= last {
+            g = g.slice_move(s![.., 0..1]);
+        }
+        g += p.grad();
+    }
+    (l.inter, l.eikonal)
 }
 
 /// One step of the course's sphere pretraining of the trunk, `mean (d(p) - (|p| - 1))^2` on `points`; returns

@@ -7,7 +7,7 @@ use super::field::{EmptySpace, FrozenField};
 use super::previews::{render_colour, render_geometry};
 use super::saved::SavedImages;
 use super::selection::Selection;
-use super::step::{GeometryWeights, ImageBatch, ImageLosses, pretrain_step, tape_step};
+use super::step::{GeometryWeights, ImageBatch, ImageLosses, fused_geometry_applies, pretrain_step, tape_step};
 use crate::data::posed::{PosedDataset, ViewSelection};
 use crate::driver::{LossTerms, RunFiles, Task, TaskSummary, train};
 use crate::eval::{mean_psnr, psnr};
@@ -135,6 +135,11 @@ impl ImagesTask {
         self.cfg.sampler.skip_empty && self.cfg.has_surface() && Density::<f32>::lookahead(&self.settings.density) == 0
     }
 
+    /// Whether the geometry terms take the fused pass (`training.force_tape` keeps them on the tape).
+    fn fused(&self) -> bool {
+        fused_geometry_applies(&self.net) && !self.cfg.training.force_tape
+    }
+
     /// The SDF level beyond which a sample adds less than `sampler.skip_below` optical depth (jittered samples
     /// are up to two bins apart).
     fn empty_margin(&self, eps: f32) -> f32 {
@@ -230,9 +235,9 @@ impl Task for ImagesTask {
         let n = self.cfg.training.batch_size;
         let random = if self.cfg.has_surface() { n } else { 0 };
         let batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
-        let (bg, density) = (self.settings.background, self.settings.density);
+        let (bg, density, fused) = (self.settings.background, self.settings.density, self.fused());
         if !self.skipping() {
-            return tape_step(&mut self.net, &batch, None, &density, &self.weights, bg);
+            return tape_step(&mut self.net, &batch, None, &density, &self.weights, bg, fused);
         }
         let sampler = &self.cfg.sampler;
         if self.empty.is_none() || self.empty_age >= sampler.occupancy_interval {
@@ -252,7 +257,7 @@ impl Task for ImagesTask {
             sampler.skip_below,
             termination,
         );
-        tape_step(&mut self.net, &batch, Some(&selection), &density, &self.weights, bg)
+        tape_step(&mut self.net, &batch, Some(&selection), &density, &self.weights, bg, fused)
     }
 
     fn pretrain_step(&mut self, rng: &mut RunRng) -> f32 {

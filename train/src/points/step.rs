@@ -101,7 +101,8 @@ pub fn fused_step(net: &mut SdfNetwork, batch: &Batch<'_>, weights: &LossWeights
     let g = enc.pullback_encoded(e_grad.view(), out.grad.view());
     let cloud_rows = if normals.is_some() { n_s } else { 0 };
     let surface_d: &[f32] = if normals.is_some() { &out.d_gradient[..n_s] } else { &out.d_value };
-    let mean = |sum: f64, n: usize| (sum / n as f64) as f32;
+    // A mean over no rows (a batch without cloud points, as image training's geometry terms) is 0.
+    let mean = |sum: f64, n: usize| if n == 0 { 0.0 } else { (sum / n as f64) as f32 };
     let mut terms = Losses {
         surface: mean(surface_d.iter().map(|d| f64::from(d.abs())).sum(), n_s),
         inter: mean(out.d_gradient[cloud_rows..].iter().map(|&d| f64::from(inter_term(d).0)).sum(), n_r),
