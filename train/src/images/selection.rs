@@ -55,7 +55,9 @@ impl Selection {
                 Some(b) => *g = b,
                 None => {
                     live.push(k);
-                    (x.push(p.x), y.push(p.y), z.push(p.z));
+                    x.push(p.x);
+                    y.push(p.y);
+                    z.push(p.z);
                 }
             }
         }
