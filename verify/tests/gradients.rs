@@ -11,8 +11,13 @@
 
 use nsr_autodiff::ndarray::{Array2, array};
 use nsr_autodiff::{Real, Tape, Var, concat, grad, where_};
-use nsr_train::model::{Activation, NetworkConfig};
+use nsr_render::Ray;
+use nsr_render::volume::{DensityKind, Stratified};
+use nsr_sdf::Vec3;
+use nsr_train::images::{self, GeometryWeights, ImageBatch, Selection};
+use nsr_train::model::{Activation, Init, NetworkConfig, RadianceConfig, RadianceNetwork};
 use nsr_train::points::{Batch, LossWeights, loss_var};
+use rand::SeedableRng;
 
 /// Issue 3's acceptance bar for f64 gradients against finite differences.
 const TOL: f64 = 1e-6;
@@ -424,4 +429,91 @@ fn points_loss_relu_matches_finite_differences() {
 #[test]
 fn points_loss_softplus_matches_finite_differences() {
     check_points_loss(Activation::Softplus { beta: 10.0 }, 12);
+}
+
+/// The shipped image-training loss (`nsr_train::images::loss_var`: the radiance networks rendered by
+/// `render::volume` with VolSDF's density and composited, the colour's MSE, and the inter and eikonal terms) at
+/// f64 `weights`, every sample on the tape or only those `selection` keeps.
+fn image_loss(
+    net: &RadianceNetwork,
+    weights: &[Array2<f64>],
+    batch: &ImageBatch,
+    selection: Option<&Selection>,
+) -> (Tape<f64>, Vec<Var<f64>>, Var<f64>) {
+    let tape = Tape::new();
+    let vars: Vec<_> = weights.iter().map(|p| tape.var(p.clone())).collect();
+    let density = DensityKind::VolSdf { alpha: 5.0, beta: 0.2 };
+    let gw = GeometryWeights { inter: 0.1, eikonal: 0.02 };
+    let (loss, _) = images::loss_var(net, &vars, batch, selection, &density, &gw, [0.3, 0.2, 0.1], true);
+    (tape, vars, loss)
+}
+
+fn check_image_loss(selection: bool) {
+    let mut rng = Rng(21);
+    // Small networks so that every weight's central difference stays cheap: trunk 2 x 8 with a 4-wide feature,
+    // colour head 1 x 6 on the feature and the view direction's encoding, softplus (smooth, so no kink).
+    let cfg = RadianceConfig {
+        harmonic_freqs: 2,
+        trunk_layers: 2,
+        trunk_width: 8,
+        trunk_skips: vec![],
+        feature_width: 4,
+        activation: Activation::Softplus { beta: 5.0 },
+        colour_layers: 1,
+        colour_width: 6,
+        colour_skips: vec![],
+        direction_freqs: Some(1),
+        normal_input: false,
+    };
+    let net =
+        RadianceNetwork::new(cfg, Init::Geometric { radius: 0.6 }, &mut rand_pcg::Pcg64::seed_from_u64(5)).unwrap();
+    let weights: Vec<Array2<f64>> = net.params.iter().map(|p| p.value().mapv(f64::from)).collect();
+    let rays: Vec<Ray> = (0..3)
+        .map(|k| {
+            let o = Vec3::new(2.0, 0.3 * k as f32 - 0.3, 0.2);
+            Ray { origin: o, dir: (Vec3::new(0.0, 0.1 * k as f32, 0.0) - o).normalize() }
+        })
+        .collect();
+    let samples = Stratified { n: 12, near: 0.5, far: 3.5 }.centres(3);
+    let colours = rng.array((3, 3), 0.0, 1.0).mapv(|v| v as f32);
+    let random = rng.array((4, 3), -1.5, 1.5).mapv(|v| v as f32);
+    let batch = ImageBatch { rays, colours, samples, random };
+    // A selection that passes every third sample (fixed for the whole check, as a step fixes it before
+    // differentiating): the kept samples' padded layout and the passed optical depths are differentiated through.
+    let chosen = selection.then(|| {
+        let tau = Array2::from_shape_fn(batch.samples.t.dim(), |(r, i)| if (r + i) % 3 == 0 { 1e-5 } else { 0.5 });
+        Selection::from_tau(&tau, 1e-3, 0.0)
+    });
+    let (_tape, vars, loss) = image_loss(&net, &weights, &batch, chosen.as_ref());
+    let refs: Vec<&Var<f64>> = vars.iter().collect();
+    let grads: Vec<_> = grad(&[&loss], &refs, false).unwrap().iter().map(|g| g.value().clone()).collect();
+    let h = 1e-6;
+    let mut worst: f64 = 0.0;
+    for (k, g) in grads.iter().enumerate() {
+        for idx in 0..g.len() {
+            let (r, c) = (idx / g.ncols(), idx % g.ncols());
+            let (mut plus, mut minus) = (weights.clone(), weights.clone());
+            plus[k][[r, c]] += h;
+            minus[k][[r, c]] -= h;
+            let fd = (image_loss(&net, &plus, &batch, chosen.as_ref()).2.item()
+                - image_loss(&net, &minus, &batch, chosen.as_ref()).2.item())
+                / (2.0 * h);
+            worst = worst.max(rel_err(g[[r, c]], fd));
+        }
+    }
+    println!(
+        "image loss (selection: {selection}): f64 vs FD max rel err {worst:.2e} over {} weights",
+        net.params.numel()
+    );
+    assert!(worst <= TOL, "image loss gradient max rel err {worst:e}");
+}
+
+#[test]
+fn image_loss_matches_finite_differences() {
+    check_image_loss(false);
+}
+
+#[test]
+fn image_loss_of_selected_samples_matches_finite_differences() {
+    check_image_loss(true);
 }
