@@ -32,31 +32,9 @@ pub type Summary = TaskSummary<ImagesTask>;
 
 /// Trains the config, writing the turntables, the mesh, checkpoints and the summary under `out`.
 pub fn train_images(cfg: &ImagesConfig, out: &Path) -> Result<Summary> {
-    cfg.validate()?;
-    let settings = cfg.renderer.settings(&cfg.sampler)?;
-    let data = PosedDataset::load(&cfg.dataset_dir(), &cfg.posed_options())?;
-    let [w, h] = cfg.data.image_size;
-    let cameras = cfg.cameras.turntable(Turntable::VOLUME).cameras(w, h)?;
-    let t = &cfg.training;
     let mut rng = RunRng::seed_from_u64(cfg.seed);
-    let net = RadianceNetwork::new(cfg.implicit_function.network(), t.init, &mut rng)?;
-    let mut task = ImagesTask {
-        bounds: Aabb::new(Vec3::from(t.bounds[0]), Vec3::from(t.bounds[1])),
-        scene: cfg.scene_bounds(),
-        weights: if cfg.has_surface() {
-            GeometryWeights { inter: t.inter_weight, eikonal: t.eikonal_weight }
-        } else {
-            GeometryWeights { inter: 0.0, eikonal: 0.0 }
-        },
-        cfg: cfg.clone(),
-        out: out.to_path_buf(),
-        data,
-        net,
-        settings,
-        cameras,
-        empty: None,
-        empty_age: 0,
-    };
+    let mut task = ImagesTask::new(cfg, out, &mut rng)?;
+    let t = &cfg.training;
     let files = RunFiles { checkpoints: t.checkpoint_dir(out, "images"), summary: out.join("part_3_summary.json") };
     train(&mut task, rng, t, &files)
 }
@@ -129,6 +107,50 @@ impl LossTerms for ImageLosses {
 }
 
 impl ImagesTask {
+    /// The task of `cfg` writing to `out`: the config checked, the dataset loaded, the networks initialised from
+    /// `rng`.
+    pub fn new(cfg: &ImagesConfig, out: &Path, rng: &mut RunRng) -> Result<Self> {
+        cfg.validate()?;
+        let settings = cfg.renderer.settings(&cfg.sampler)?;
+        let data = PosedDataset::load(&cfg.dataset_dir(), &cfg.posed_options())?;
+        let [w, h] = cfg.data.image_size;
+        let cameras = cfg.cameras.turntable(Turntable::VOLUME).cameras(w, h)?;
+        let t = &cfg.training;
+        let net = RadianceNetwork::new(cfg.implicit_function.network(), t.init, rng)?;
+        Ok(ImagesTask {
+            bounds: Aabb::new(Vec3::from(t.bounds[0]), Vec3::from(t.bounds[1])),
+            scene: cfg.scene_bounds(),
+            weights: if cfg.has_surface() {
+                GeometryWeights { inter: t.inter_weight, eikonal: t.eikonal_weight }
+            } else {
+                GeometryWeights { inter: 0.0, eikonal: 0.0 }
+            },
+            cfg: cfg.clone(),
+            out: out.to_path_buf(),
+            data,
+            net,
+            settings,
+            cameras,
+            empty: None,
+            empty_age: 0,
+        })
+    }
+
+    /// The networks being trained.
+    pub fn network(&self) -> &RadianceNetwork {
+        &self.net
+    }
+
+    /// The volume renderer's settings.
+    pub fn settings(&self) -> &VolumeSettings {
+        &self.settings
+    }
+
+    /// The dataset.
+    pub fn data(&self) -> &PosedDataset {
+        &self.data
+    }
+
     /// Whether steps evaluate only the samples that matter (`sampler.skip_empty`): a surface, and a density
     /// that reads no neighbouring samples.
     fn skipping(&self) -> bool {
@@ -149,7 +171,7 @@ impl ImagesTask {
 
     /// The networks frozen for rendering, skipping empty space where the density adds less than the renderer's
     /// termination threshold of optical depth per sample.
-    fn frozen(&self) -> FrozenField {
+    pub fn frozen(&self) -> FrozenField {
         let empty = self.cfg.has_surface().then(|| {
             let margin = self.empty_margin(self.settings.termination);
             EmptySpace::build(&self.net, self.scene, GridSettings::default(), margin)

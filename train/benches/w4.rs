@@ -1,0 +1,105 @@
+//! SPEC W4: one `volsdf` training step at 128 x 128 on the lego (`../shared/data`, or `$NSR_DATA`): 1024 rays x 128
+//! samples + 1024 eikonal points, the course's networks and losses, one Adam update, after the course's 1000 steps
+//! of sphere pretraining and 3 warm-up steps. Every timed step starts from the same weights (restored between
+//! iterations, outside the timing), so the skipping step's cost, which follows the geometry, does not drift as
+//! the benchmark trains.
+//!
+//! `w4/volsdf_step_plain` puts every sample on the tape, as the course does (`sampler.skip_empty=false`);
+//! `w4/volsdf_step` is the default, which evaluates only the samples whose density matters; `w4/render_view_128`
+//! renders a held-out view without gradients (empty space skipped, early termination). `$NSR_W4_CHECKPOINT` names
+//! an image-training checkpoint to measure from instead of the pretrained sphere (a model part-way through
+//! training keeps a different number of samples).
+//!
+//! `cargo bench -p nsr-train --bench w4`
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nsr_autodiff::ndarray::Array2;
+use nsr_autodiff::optim::Adam;
+use nsr_render::volume::render_image;
+use nsr_train::RunRng;
+use nsr_train::checkpoint::{load_checkpoint, load_params};
+use nsr_train::driver::Task;
+use nsr_train::images::{ImagesConfig, ImagesTask};
+use rand::SeedableRng;
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Pretraining steps before the timing: the course's.
+const PRETRAIN: usize = 1000;
+
+fn config(skip_empty: bool) -> Option<ImagesConfig> {
+    let data = std::env::var_os("NSR_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
+    if !data.join("lego/transforms_train.json").is_file() {
+        eprintln!("w4: skipped, no lego dataset under {} (set NSR_DATA)", data.display());
+        return None;
+    }
+    let yaml = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/volsdf.yaml"))
+        .expect("the shipped volsdf config");
+    let mut cfg: ImagesConfig = serde_yaml_ng::from_str(&yaml).expect("the shipped volsdf config parses");
+    cfg.data.data_dir = data;
+    cfg.sampler.skip_empty = skip_empty;
+    Some(cfg)
+}
+
+/// The task after pretraining and warm-up, with its optimiser and generator.
+fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
+    let mut rng = RunRng::seed_from_u64(cfg.seed);
+    let out = std::env::temp_dir().join(format!("nsr-w4-{}", std::process::id()));
+    let mut task = ImagesTask::new(cfg, &out, &mut rng).expect("the volsdf task");
+    if let Some(path) = std::env::var_os("NSR_W4_CHECKPOINT") {
+        let ckpt = load_checkpoint(std::path::Path::new(&path)).expect("NSR_W4_CHECKPOINT loads");
+        load_params(task.params_mut(), &ckpt.weights, std::path::Path::new(&path)).expect("the volsdf networks");
+    } else {
+        let mut pre = Adam::new(cfg.training.lr);
+        for _ in 0..PRETRAIN {
+            task.pretrain_step(&mut rng);
+            pre.step(task.params_mut());
+        }
+    }
+    let mut adam = Adam::new(cfg.training.lr);
+    for _ in 0..3 {
+        task.step(&mut rng);
+        adam.step(task.params_mut());
+    }
+    (task, adam, rng)
+}
+
+fn w4(c: &mut Criterion) {
+    let mut g = c.benchmark_group("w4");
+    g.sample_size(10).measurement_time(Duration::from_secs(30)).warm_up_time(Duration::from_secs(2));
+    for (name, skip) in [("volsdf_step_plain", false), ("volsdf_step", true)] {
+        let Some(cfg) = config(skip) else { return };
+        let (mut task, mut adam, mut rng) = warmed(&cfg);
+        let start: Vec<Array2<f32>> = task.params().iter().map(|p| p.value().clone()).collect();
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    for (p, v) in task.params_mut().iter_mut().zip(&start) {
+                        p.value_mut().assign(v);
+                    }
+                    let t = Instant::now();
+                    black_box(task.step(&mut rng));
+                    adam.step(task.params_mut());
+                    total += t.elapsed();
+                }
+                total
+            })
+        });
+        if skip {
+            let field = task.frozen();
+            let view = &task.data().held_out_views()[0];
+            let settings = *task.settings();
+            g.bench_function("render_view_128", |b| {
+                b.iter(|| black_box(render_image(&field, view.camera(), &settings)))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, w4);
+criterion_main!(benches);
