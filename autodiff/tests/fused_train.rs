@@ -1,6 +1,6 @@
-//! The fused training step (`fused::step_forward` / `step_backward`) against the generic tape,
-//! on this process's GEMM kernel (AVX-512 where the CPU has it); `fused_train_portable.rs`
-//! runs the same cases on the portable kernel.
+//! The fused training step against the generic tape, on every SIMD kernel this CPU can run
+//! (each selected explicitly; the tape on the process's kernel), over 1, 3 and the default
+//! number of threads; `fused_train_portable.rs` runs the same cases on the portable kernel.
 
 #[path = "fused_train_support/mod.rs"]
 mod support;
@@ -17,13 +17,18 @@ const TOL: f32 = 1e-5;
 
 #[test]
 fn fused_step_matches_tape() {
-    support::run_all(TOL);
+    for kernel in support::kernels_like_tape() {
+        support::run_all(kernel, TOL);
+    }
 }
 
 #[test]
 fn fused_step_matches_tape_on_one_and_three_workers() {
     // One worker: few, long parts (chunk boundaries inside a part); three: many short parts.
     for threads in [1, 3] {
-        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| support::run_all(TOL));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        for kernel in support::kernels_like_tape() {
+            pool.install(|| support::run_all(kernel, TOL));
+        }
     }
 }

@@ -5,18 +5,19 @@
 //! input and output through main memory and faults in fresh pages. Here each worker thread
 //! runs a chunk of rows through *all* layers in two ping-pong buffers that stay in its L2 and
 //! are reused between calls, so the cost is the GEMMs' arithmetic. The weights are packed
-//! once ([`DenseStack::new`]) for the training step's row kernel, which folds bias and ReLU
-//! into its epilogue; a 1-wide output layer is a dot product per row, not a GEMM that would
-//! use one lane in 32. Tested against the generic tape (`tests/fused.rs`).
+//! once ([`DenseStack::new`]) for the GEMM kernel's row product ([`Kernel::rows_packed`]),
+//! which folds bias and ReLU into its epilogue; a 1-wide output layer is a dot product per
+//! row, not a GEMM that would use one lane in 16. Tested against the generic tape on every
+//! kernel (`tests/fused.rs`, `tests/fused_train_portable.rs`).
 
-use super::rows::{Epilogue, Operand, matvec, times};
-use crate::gemm::{self, Kernel};
+use super::elementwise::matvec;
+use crate::gemm::{self, Epilogue, Kernel, Packed};
 use crate::par::{SendPtr, for_ranges};
 use ndarray::{ArrayView2, ArrayViewMut2};
 use std::cell::RefCell;
 
 /// Rows per chunk: two 256 x 128 f32 buffers (256 KiB) stay in L2 beside the packed weights,
-/// and the row kernel's 6-row register tile divides all but 4 of them.
+/// and the row kernels' 6-row register tile divides all but 4 of them.
 pub const CHUNK_ROWS: usize = 256;
 
 /// One dense layer `y = act(x W + b)`.
@@ -32,8 +33,8 @@ pub struct Dense<'a> {
 
 /// A layer's weight as [`DenseStack`] holds it.
 enum Weight {
-    /// Packed for the row kernel.
-    Packed(Operand),
+    /// Packed for the row product.
+    Packed(Packed),
     /// The column of a 1-wide layer (a dot product per row).
     Column(Vec<f32>),
 }
@@ -65,8 +66,16 @@ impl DenseStack {
     /// # Panics
     /// If `layers` is empty, the shapes do not chain, or a bias length differs from its layer's width.
     pub fn new(layers: &[Dense<'_>]) -> DenseStack {
+        DenseStack::with_kernel(gemm::kernel(), layers)
+    }
+
+    /// Packs `layers` for `kernel` (to compare kernels in one process).
+    ///
+    /// # Panics
+    /// As [`DenseStack::new`], and if the CPU cannot run `kernel`.
+    pub fn with_kernel(kernel: Kernel, layers: &[Dense<'_>]) -> DenseStack {
         assert!(!layers.is_empty(), "no layers");
-        let kernel = gemm::kernel();
+        assert!(kernel.available(), "the {kernel} kernel needs an instruction set this CPU lacks");
         let mut width = layers[0].weight.nrows();
         let layers = layers
             .iter()
@@ -78,7 +87,7 @@ impl DenseStack {
                 let weight = if outs == 1 {
                     Weight::Column(l.weight.column(0).to_vec())
                 } else {
-                    Weight::Packed(Operand::new(kernel, l.weight))
+                    Weight::Packed(kernel.pack(l.weight))
                 };
                 Layer { weight, bias: l.bias.to_vec(), relu: l.relu, ins, outs }
             })
@@ -142,12 +151,15 @@ impl DenseStack {
 
     fn layer(&self, x: ArrayView2<'_, f32>, l: &Layer, mut out: ArrayViewMut2<'_, f32>) {
         match &l.weight {
-            Weight::Packed(w) => {
-                times(self.kernel, x, w, out, Epilogue { bias: Some(&l.bias), relu: l.relu, ..Epilogue::default() })
-            }
+            Weight::Packed(w) => self.kernel.rows_packed(
+                x,
+                w,
+                out,
+                Epilogue { bias: Some(&l.bias), relu: l.relu, ..Epilogue::default() },
+            ),
             Weight::Column(column) => {
                 let d = out.as_slice_mut().expect("one contiguous column");
-                matvec(d, x, column, l.bias[0]);
+                matvec(self.kernel, d, x, column, l.bias[0]);
                 if l.relu {
                     d.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
                 }

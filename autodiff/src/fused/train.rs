@@ -21,12 +21,10 @@
 //! whose cotangent for a row depends on that row alone, as the SPEC losses (means of per-row
 //! terms) do. The buffers are recycled between steps, so a step faults in no fresh pages.
 
+use super::elementwise::{add_scaled_rows, copy, matvec, outer_masked, view, view_mut, weighted_colsum};
 use super::net::{Plan, ReluMlp};
-use super::rows::{
-    Epilogue, Operand, add_scaled_rows, at_b, copy, matvec, outer_masked, times, view, view_mut, weighted_colsum,
-};
 use crate::ftz::FtzGuard;
-use crate::gemm::{self, Kernel};
+use crate::gemm::{self, Epilogue, Kernel, Packed};
 use ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, s};
 use rayon::prelude::*;
 use std::ops::Range;
@@ -180,11 +178,11 @@ impl Scratch {
 /// Weights in the forms the passes want, prepared once per call.
 struct Weights {
     /// `W_l` of each hidden layer (forward and the `v` pass).
-    w: Vec<Operand>,
+    w: Vec<Packed>,
     /// `W_l^T[.., hidden]` of each layer `l >= 1` (`u` and delta passes; `None` at 0).
-    back: Vec<Option<Operand>>,
+    back: Vec<Option<Packed>>,
     /// `W_l^T[.., features]`: all of `W_0^T`, and the feature rows' part at skip layers.
-    feat: Vec<Option<Operand>>,
+    feat: Vec<Option<Packed>>,
     /// The output layer's weight column.
     last: Vec<f32>,
 }
@@ -193,15 +191,15 @@ impl Weights {
     /// Packs every hidden layer's three forms, layers in parallel.
     fn new(kernel: Kernel, plan: &Plan, mlp: &ReluMlp<'_>) -> Weights {
         let nl = plan.layers();
-        type Forms = (Operand, Option<Operand>, Option<Operand>);
+        type Forms = (Packed, Option<Packed>, Option<Packed>);
         let forms: Vec<Forms> = (0..nl - 1)
             .into_par_iter()
             .map(|l| {
                 let w = mlp.layers[l].0;
                 let hp = if l == 0 { 0 } else { plan.outs[l - 1] };
-                let back = (l > 0).then(|| Operand::new(kernel, w.t().slice(s![.., ..hp])));
-                let feat = (l == 0 || plan.skip[l]).then(|| Operand::new(kernel, w.t().slice(s![.., hp..])));
-                (Operand::new(kernel, w), back, feat)
+                let back = (l > 0).then(|| kernel.pack(w.t().slice(s![.., ..hp])));
+                let feat = (l == 0 || plan.skip[l]).then(|| kernel.pack(w.t().slice(s![.., hp..])));
+                (kernel.pack(w), back, feat)
             })
             .collect();
         let (mut w, mut back, mut feat) = (Vec::new(), Vec::new(), Vec::new());
@@ -234,10 +232,10 @@ pub fn step(
     step_with(gemm::kernel(), mlp, value_rows, gradient_rows, cot, grads)
 }
 
-/// [`step`] on a chosen GEMM kernel (to compare the portable path with AVX-512).
+/// [`step`] on a chosen GEMM kernel (to compare kernels in one process).
 ///
 /// # Panics
-/// As [`step`], and if `kernel` is AVX-512 on a CPU without it.
+/// As [`step`], and if the CPU cannot run `kernel`.
 pub fn step_with(
     kernel: Kernel,
     mlp: &ReluMlp<'_>,
@@ -269,9 +267,17 @@ pub fn step_with(
 /// # Panics
 /// If the network's shapes do not chain (see [`ReluMlp`]).
 pub fn gradients(mlp: &ReluMlp<'_>, features: ArrayView2<'_, f32>) -> (Vec<f32>, Array2<f32>) {
+    gradients_with(gemm::kernel(), mlp, features)
+}
+
+/// [`gradients`] on a chosen GEMM kernel.
+///
+/// # Panics
+/// As [`gradients`], and if the CPU cannot run `kernel`.
+pub fn gradients_with(kernel: Kernel, mlp: &ReluMlp<'_>, features: ArrayView2<'_, f32>) -> (Vec<f32>, Array2<f32>) {
     let plan = Plan::new(mlp, features.ncols());
     let none = features.slice(s![0..0, ..]);
-    let (out, workspaces) = run_parts(gemm::kernel(), &plan, mlp, none, features, None);
+    let (out, workspaces) = run_parts(kernel, &plan, mlp, none, features, None);
     recycle(workspaces);
     (out.d_gradient, out.grad)
 }
@@ -287,6 +293,7 @@ fn run_parts(
     cot: Option<&dyn RowCotangents>,
 ) -> (StepOutput, Vec<Workspace>) {
     let f = plan.features;
+    assert!(kernel.available(), "the {kernel} kernel needs an instruction set this CPU lacks");
     assert_eq!(gradient_rows.ncols(), f, "value and gradient rows differ in width");
     let (ns, ne) = (value_rows.nrows(), gradient_rows.nrows());
     let wts = Weights::new(kernel, plan, mlp);
@@ -466,13 +473,13 @@ fn forward_rows(
         if l + 1 < nl {
             let (out, st) = (&mut rest[0], plan.stride(l));
             let epi = Epilogue { bias: Some(b), relu: true, ..Epilogue::default() };
-            times(kernel, a, &wts.w[l], view_mut(out, st, 0..n, plan.outs[l]), epi);
+            kernel.rows_packed(a, &wts.w[l], view_mut(out, st, 0..n, plan.outs[l]), epi);
             if plan.skip[l + 1] {
                 let dst = view_mut(out, st, 0..n, st);
                 copy(dst.slice_move(s![.., plan.outs[l]..]), view(x, f, 0..n, f));
             }
         } else {
-            matvec(d, a, &wts.last, b[0]);
+            matvec(kernel, d, a, &wts.last, b[0]);
         }
     }
 }
@@ -497,7 +504,7 @@ fn input_grad_rows(
     let top = nl - 2;
     let ht = plan.outs[top];
     let m = view(&h[top], plan.stride(top), 0..n, ht);
-    outer_masked(view_mut(&mut u[top], ht, 0..n, ht), None, &wl[..ht], m);
+    outer_masked(kernel, view_mut(&mut u[top], ht, 0..n, ht), None, &wl[..ht], m);
     if plan.skip[nl - 1] {
         ge.rows_mut().into_iter().for_each(|mut r| r.assign(&ArrayView1::from(&wl[ht..])));
     } else {
@@ -508,13 +515,13 @@ fn input_grad_rows(
         let (lower, upper) = u.split_at_mut(l);
         let ul = view(&upper[0], plan.outs[l], 0..n, plan.outs[l]);
         if let Some(feat) = &wts.feat[l] {
-            times(kernel, ul, feat, ge.view_mut(), add);
+            kernel.rows_packed(ul, feat, ge.view_mut(), add);
         }
         if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
             let m = view(&h[l - 1], plan.stride(l - 1), 0..n, hp);
             let epi = Epilogue { mask: Some(m), ..Epilogue::default() };
-            times(kernel, ul, back, view_mut(&mut lower[l - 1], hp, 0..n, hp), epi);
+            kernel.rows_packed(ul, back, view_mut(&mut lower[l - 1], hp, 0..n, hp), epi);
         }
     }
 }
@@ -525,25 +532,30 @@ fn value_backward(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc: &
     let s = &s[..n];
     let nl = plan.layers();
     let top = nl - 1;
-    weighted_colsum(&mut gw[top], acts.input(plan, top, n), Some(s));
+    weighted_colsum(kernel, &mut gw[top], acts.input(plan, top, n), Some(s));
     gb[top][0] += s.iter().sum::<f32>();
     if nl == 1 {
         return;
     }
     let ht = plan.outs[nl - 2];
     let m = view(&acts.h[nl - 2], plan.stride(nl - 2), 0..n, ht);
-    outer_masked(view_mut(ping, ht, 0..n, ht), Some(s), &wts.last[..ht], m);
+    outer_masked(kernel, view_mut(ping, ht, 0..n, ht), Some(s), &wts.last[..ht], m);
     for l in (0..nl - 1).rev() {
         let (o, i) = (plan.outs[l], plan.ins[l]);
         let delta = view(ping, o, 0..n, o);
-        at_b(kernel, acts.input(plan, l, n), delta, view_mut(&mut gw[l], o, 0..i, o), !fresh[l]);
+        kernel.at_b(
+            acts.input(plan, l, n),
+            delta,
+            view_mut(&mut gw[l], o, 0..i, o),
+            Epilogue { accumulate: !fresh[l], ..Epilogue::default() },
+        );
         fresh[l] = false;
-        weighted_colsum(&mut gb[l], delta, None);
+        weighted_colsum(kernel, &mut gb[l], delta, None);
         if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];
             let m = view(&acts.h[l - 1], plan.stride(l - 1), 0..n, hp);
             let epi = Epilogue { mask: Some(m), ..Epilogue::default() };
-            times(kernel, delta, back, view_mut(pong, hp, 0..n, hp), epi);
+            kernel.rows_packed(delta, back, view_mut(pong, hp, 0..n, hp), epi);
             std::mem::swap(ping, pong);
         }
     }
@@ -561,21 +573,26 @@ fn gradient_backward(kernel: Kernel, plan: &Plan, wts: &Weights, acts: &Acts, sc
         if l + 1 < nl {
             let (o, st) = (plan.outs[l], plan.stride(l));
             let epi = Epilogue { mask: Some(view(&acts.h[l], st, 0..n, o)), ..Epilogue::default() };
-            times(kernel, view(ping, gin, 0..n, gin), &wts.w[l], view_mut(pong, st, 0..n, o), epi);
+            kernel.rows_packed(view(ping, gin, 0..n, gin), &wts.w[l], view_mut(pong, st, 0..n, o), epi);
             if plan.skip[l + 1] {
                 copy(view_mut(pong, st, 0..n, st).slice_move(s![.., o..]), cg);
             }
         }
-        add_scaled_rows(view_mut(ping, gin, 0..n, gin), s, acts.input(plan, l, n));
+        add_scaled_rows(kernel, view_mut(ping, gin, 0..n, gin), s, acts.input(plan, l, n));
         let p = view(ping, gin, 0..n, gin);
         if l + 1 < nl {
             let o = plan.outs[l];
             let ul = view(&acts.u[l], o, 0..n, o);
-            at_b(kernel, p, ul, view_mut(&mut gw[l], o, 0..gin, o), !fresh[l]);
+            kernel.at_b(
+                p,
+                ul,
+                view_mut(&mut gw[l], o, 0..gin, o),
+                Epilogue { accumulate: !fresh[l], ..Epilogue::default() },
+            );
             fresh[l] = false;
-            weighted_colsum(&mut gb[l], ul, Some(s));
+            weighted_colsum(kernel, &mut gb[l], ul, Some(s));
         } else {
-            weighted_colsum(&mut gw[l], p, None);
+            weighted_colsum(kernel, &mut gw[l], p, None);
             gb[l][0] += s.iter().sum::<f32>();
         }
         std::mem::swap(ping, pong);

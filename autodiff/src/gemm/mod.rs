@@ -1,60 +1,181 @@
-//! Matrix multiply kernels behind [`crate::Real::gemm`].
+//! Matrix multiply kernels: one per instruction set behind one dispatch layer, [`Kernel`].
 //!
-//! `f32` (all real work) runs on our AVX-512 kernel ([`avx512`]) when the CPU has AVX-512F,
-//! detected once at run time, and on ndarray's portable GEMM otherwise; `f64` (gradient checks)
-//! always takes the portable path. Set `NSR_GEMM=portable` to force the fallback.
+//! Every kernel offers the same three operations, each with the same [`Epilogue`]
+//! (accumulate, bias row, ReLU, a saved ReLU mask), applied to a register tile before it is
+//! stored so that no pass re-reads the result:
+//! - [`Kernel::gemm`]: `C = epi(alpha A B)` for any shapes and layouts, split over the cores by
+//!   row blocks (the tape's matmuls, through [`sgemm`], [`sgemm_bias_act`] and [`sproduct`]);
+//! - [`Kernel::rows_packed`]: `C = epi(A B)` on the calling thread for a chunk of rows against
+//!   a weight packed once for that kernel ([`Kernel::pack`], [`Packed`]): the fused schedules'
+//!   forward and backward products;
+//! - [`Kernel::at_b`]: `C = epi(P^T U)` on the calling thread: their weight gradients.
+//!
+//! The kernels: [`Kernel::Avx512`] (AVX-512F, 32 zmm registers) is one register tile and one
+//! set of loops written over a vector type (`simd.rs`, `driver.rs`), with tile shapes sized
+//! for its register file (`avx512.rs`). [`Kernel::Portable`] is ndarray's matrixmultiply (one
+//! thread) with the epilogue as a separate pass, for other CPUs.
+//!
+//! [`kernel`] picks the best the CPU has, once per process; `NSR_GEMM=avx512|portable` forces
+//! one. `f64` (gradient checks) always takes matrixmultiply ([`dgemm`]).
 
 #[cfg(target_arch = "x86_64")]
-pub mod avx512;
+mod avx512;
+mod driver;
+mod epilogue;
+mod packed;
+mod portable;
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+mod simd;
+
+pub use epilogue::Epilogue;
+pub use packed::Packed;
 
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, linalg::general_mat_mul};
+use std::fmt;
 use std::sync::OnceLock;
 
-/// Which kernel `f32` matrix multiplies use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// An `f32` matrix multiply kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Kernel {
-    /// Our AVX-512 kernel, multi-threaded.
+    /// AVX-512F, multi-threaded general GEMM.
     Avx512,
-    /// ndarray's (matrixmultiply) portable kernel, one thread.
+    /// ndarray's (matrixmultiply) portable kernel, one thread, the epilogue a separate pass.
     Portable,
 }
 
-/// The kernel chosen for this process.
-pub fn kernel() -> Kernel {
-    static CHOICE: OnceLock<Kernel> = OnceLock::new();
-    *CHOICE.get_or_init(|| {
-        let forced = std::env::var("NSR_GEMM").is_ok_and(|v| v == "portable");
-        #[cfg(target_arch = "x86_64")]
-        if !forced && avx512::available() {
-            return Kernel::Avx512;
+/// Runs `$simd` with `$S` the kernel's instruction set, or `$portable`.
+macro_rules! by_isa {
+    ($kernel:expr, $S:ident => $simd:expr, portable => $portable:expr) => {
+        match $kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx512 => {
+                type $S = avx512::Avx512;
+                $simd
+            }
+            Kernel::Portable => $portable,
+            #[allow(unreachable_patterns)]
+            k => panic!("the {k} kernel needs an x86-64 CPU"),
         }
-        let _ = forced;
-        Kernel::Portable
-    })
+    };
 }
 
-/// `C = alpha A B + beta C` in `f32`.
-pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f32, c: ArrayViewMut2<'_, f32>) {
-    match kernel() {
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 => avx512::sgemm(alpha, a, b, beta, c),
-        _ => sgemm_portable(alpha, a, b, beta, c),
+impl Kernel {
+    /// Every kernel, fastest first.
+    pub const ALL: [Kernel; 2] = [Kernel::Avx512, Kernel::Portable];
+
+    /// Whether this CPU can run the kernel.
+    pub fn available(self) -> bool {
+        #[cfg(not(target_arch = "x86_64"))]
+        if self != Kernel::Portable {
+            return false;
+        }
+        by_isa!(self, S => <S as simd::Simd>::available(), portable => true)
+    }
+
+    /// The fastest kernel this CPU can run.
+    pub fn detect() -> Kernel {
+        Kernel::ALL.into_iter().find(|k| k.available()).unwrap_or(Kernel::Portable)
+    }
+
+    /// The name `NSR_GEMM` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Avx512 => "avx512",
+            Kernel::Portable => "portable",
+        }
+    }
+
+    /// The kernel named `name` (as [`Kernel::name`] gives it).
+    pub fn from_name(name: &str) -> Option<Kernel> {
+        Kernel::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// `C = epi(alpha A B)` for any shapes and layouts, split over the cores by row blocks
+    /// unless `parallel` is false (for callers that already split work).
+    ///
+    /// # Panics
+    /// If the CPU lacks the kernel, the shapes disagree, or the epilogue does not fit C.
+    pub fn gemm(
+        self,
+        alpha: f32,
+        a: ArrayView2<'_, f32>,
+        b: ArrayView2<'_, f32>,
+        c: ArrayViewMut2<'_, f32>,
+        epi: Epilogue<'_>,
+        parallel: bool,
+    ) {
+        by_isa!(self, S => driver::gemm::<S>(alpha, a, b, c, epi, parallel), portable => portable::gemm(alpha, a, b, c, epi))
+    }
+
+    /// `b` (`k x n`, any layout) packed for [`Kernel::rows_packed`] on this kernel.
+    pub fn pack(self, b: ArrayView2<'_, f32>) -> Packed {
+        use simd::Simd;
+        let width = by_isa!(self, S => S::ROWS_V * S::LANES, portable => b.ncols());
+        Packed::new(self, b, width)
+    }
+
+    /// `C = epi(A B)` with B packed by [`Kernel::pack`], on the calling thread (the caller
+    /// splits rows over the cores). A may have any layout (copied unless its rows are
+    /// contiguous); C and the mask need unit column strides.
+    ///
+    /// # Panics
+    /// If `b` was packed for another kernel, or as [`Kernel::gemm`].
+    pub fn rows_packed(self, a: ArrayView2<'_, f32>, b: &Packed, c: ArrayViewMut2<'_, f32>, epi: Epilogue<'_>) {
+        assert_eq!(b.kernel, self, "B was packed for another kernel");
+        by_isa!(self, S => driver::rows_packed::<S>(a, b, c, epi), portable => portable::rows_packed(a, b, c, epi))
+    }
+
+    /// `C = epi(P^T U)` with P `k x m` and U `k x n` (weight gradients: rows of inputs and of
+    /// output cotangents), on the calling thread; C and the mask need unit column strides.
+    ///
+    /// # Panics
+    /// As [`Kernel::gemm`].
+    pub fn at_b(self, p: ArrayView2<'_, f32>, u: ArrayView2<'_, f32>, c: ArrayViewMut2<'_, f32>, epi: Epilogue<'_>) {
+        by_isa!(self, S => driver::at_b::<S>(p, u, c, epi), portable => portable::gemm(1.0, p.t(), u, c, epi))
     }
 }
 
-/// The portable `f32` path, for comparison and for CPUs without AVX-512.
-pub fn sgemm_portable(
-    alpha: f32,
-    a: ArrayView2<'_, f32>,
-    b: ArrayView2<'_, f32>,
-    beta: f32,
-    mut c: ArrayViewMut2<'_, f32>,
-) {
-    let _g = crate::ftz::FtzGuard::new();
-    general_mat_mul(alpha, &a, &b, beta, &mut c);
+impl fmt::Display for Kernel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
-/// `C = act(A B + bias)` in `f32`, the epilogue fused into the kernel where it can be.
+/// The kernel chosen for this process: `NSR_GEMM` when set, else [`Kernel::detect`]. Read
+/// once.
+///
+/// # Panics
+/// If `NSR_GEMM` names no kernel, or one this CPU cannot run (a benchmark that asked for a
+/// kernel should not quietly measure another).
+pub fn kernel() -> Kernel {
+    static CHOICE: OnceLock<Kernel> = OnceLock::new();
+    *CHOICE.get_or_init(|| match std::env::var("NSR_GEMM") {
+        Ok(name) => {
+            let names = Kernel::ALL.map(Kernel::name).join(", ");
+            let k =
+                Kernel::from_name(name.trim()).unwrap_or_else(|| panic!("NSR_GEMM={name:?}: expected one of {names}"));
+            let have: Vec<_> = Kernel::ALL.into_iter().filter(|k| k.available()).map(Kernel::name).collect();
+            assert!(k.available(), "NSR_GEMM={name}: this CPU cannot run it (it can run {})", have.join(", "));
+            k
+        }
+        Err(_) => Kernel::detect(),
+    })
+}
+
+/// `C = alpha A B + beta C` in `f32` on [`kernel`], over the cores.
+pub fn sgemm(alpha: f32, a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, beta: f32, mut c: ArrayViewMut2<'_, f32>) {
+    let epi = if beta == 0.0 {
+        Epilogue::default()
+    } else {
+        if beta != 1.0 {
+            c.map_inplace(|v| *v *= beta);
+        }
+        Epilogue::ACCUMULATE
+    };
+    kernel().gemm(alpha, a, b, c, epi, true)
+}
+
+/// `C = act(A B + bias)` in `f32` on [`kernel`], the bias and ReLU in its epilogue.
 pub fn sgemm_bias_act(
     a: ArrayView2<'_, f32>,
     b: ArrayView2<'_, f32>,
@@ -62,59 +183,43 @@ pub fn sgemm_bias_act(
     relu: bool,
     c: ArrayViewMut2<'_, f32>,
 ) {
-    match kernel() {
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 => avx512::sgemm_ex(1.0, a, b, 0.0, c, avx512::Epilogue { bias: Some(bias), relu }, true),
-        _ => gemm_bias_act_portable(a, b, bias, relu, c),
-    }
+    kernel().gemm(1.0, a, b, c, Epilogue { bias: Some(bias), relu, ..Epilogue::default() }, true)
 }
 
-/// A fresh `act(A B + bias)` in `f32`; the AVX-512 kernel writes every element, so the
-/// output is never zero-filled first (a 2 MiB memset per layer otherwise).
+/// A fresh `act(A B + bias)` in `f32`; the SIMD kernels write every element, so the output is
+/// never zero-filled first (a 2 MiB memset per layer otherwise).
 pub fn sproduct(a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, bias: Option<&[f32]>, relu: bool) -> Array2<f32> {
     let (m, n) = (a.nrows(), b.ncols());
-    match kernel() {
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 if a.ncols() == b.nrows() && a.ncols() > 0 => {
-            let mut c = Array2::<f32>::uninit((m, n));
-            // SAFETY: MaybeUninit<f32> has f32's layout; with beta = 0, k > 0 and a row-major C
-            // the kernel stores every element of C and never reads it.
-            let view = unsafe { ArrayViewMut2::from_shape_ptr((m, n), c.as_mut_ptr() as *mut f32) };
-            avx512::sgemm_ex(1.0, a, b, 0.0, view, avx512::Epilogue { bias, relu }, true);
-            // SAFETY: fully written above.
-            unsafe { c.assume_init() }
-        }
-        _ => {
-            let mut c = Array2::zeros((m, n));
-            match bias {
-                Some(bias) => gemm_bias_act_portable(a, b, bias, relu, c.view_mut()),
-                None => sgemm_portable(1.0, a, b, 0.0, c.view_mut()),
-            }
-            c
-        }
+    let epi = Epilogue { bias, relu, ..Epilogue::default() };
+    let kernel = kernel();
+    if kernel != Kernel::Portable && a.ncols() == b.nrows() && a.ncols() > 0 {
+        let mut c = Array2::<f32>::uninit((m, n));
+        // SAFETY: MaybeUninit<f32> has f32's layout; with no accumulation, k > 0 and a
+        // row-major C the SIMD kernels store every element of C and never read it.
+        let view = unsafe { ArrayViewMut2::from_shape_ptr((m, n), c.as_mut_ptr() as *mut f32) };
+        kernel.gemm(1.0, a, b, view, epi, true);
+        // SAFETY: fully written above.
+        unsafe { c.assume_init() }
+    } else {
+        let mut c = Array2::zeros((m, n));
+        kernel.gemm(1.0, a, b, c.view_mut(), epi, true);
+        c
     }
 }
 
-/// Portable `C = act(A B + bias)`: GEMM, then one pass for bias and activation.
+/// Portable `C = act(A B + bias)` for any [`crate::Real`]: GEMM, then one pass for bias and
+/// activation (the `f64` path).
 pub fn gemm_bias_act_portable<T: crate::Real>(
     a: ArrayView2<'_, T>,
     b: ArrayView2<'_, T>,
     bias: &[T],
     relu: bool,
-    mut c: ArrayViewMut2<'_, T>,
+    c: ArrayViewMut2<'_, T>,
 ) {
-    T::gemm(T::one(), a, b, T::zero(), c.view_mut());
-    let _g = crate::ftz::FtzGuard::new();
-    for mut row in c.rows_mut() {
-        for (v, &b) in row.iter_mut().zip(bias) {
-            let x = *v + b;
-            // NaN maps to 0 as in the AVX-512 epilogue (max_ps returns its second operand).
-            *v = if relu && x.partial_cmp(&T::zero()) != Some(std::cmp::Ordering::Greater) { T::zero() } else { x };
-        }
-    }
+    portable::gemm_bias_act(a, b, bias, relu, c)
 }
 
-/// `C = alpha A B + beta C` in `f64`.
+/// `C = alpha A B + beta C` in `f64` (matrixmultiply).
 pub fn dgemm(alpha: f64, a: ArrayView2<'_, f64>, b: ArrayView2<'_, f64>, beta: f64, mut c: ArrayViewMut2<'_, f64>) {
     general_mat_mul(alpha, &a, &b, beta, &mut c);
 }

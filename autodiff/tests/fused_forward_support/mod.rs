@@ -1,9 +1,10 @@
-//! Shared by `fused.rs` (the process's default GEMM kernel) and `fused_train_portable.rs`
-//! (`NSR_GEMM=portable`): [`nsr_autodiff::fused::forward`] and [`DenseStack`] against the tape.
+//! Shared by `fused.rs` (every kernel) and `fused_train_portable.rs` (`NSR_GEMM=portable`):
+//! [`nsr_autodiff::fused::forward`] and [`DenseStack`] on a chosen kernel against the tape.
 
 use ndarray::{Array2, ArrayView2};
 use nsr_autodiff::Tape;
 use nsr_autodiff::fused::{CHUNK_ROWS, Dense, DenseStack, forward};
+use nsr_autodiff::gemm::{self, Kernel};
 
 fn filled(shape: (usize, usize), seed: usize, scale: f32) -> Array2<f32> {
     Array2::from_shape_fn(shape, |(i, j)| (((i * 131 + j * 71 + seed * 17) % 199) as f32 / 199.0 - 0.5) * scale)
@@ -35,8 +36,9 @@ fn assert_close(got: &Array2<f32>, want: &Array2<f32>, what: &str) {
 
 /// Networks as the toolkit's (27 -> 128 ... -> 1), one with a 1-wide hidden layer and a ReLU
 /// output, one with a wide output; rows span several chunks plus a ragged tail; one input is
-/// a transposed view (not row-major); one [`DenseStack`] serves two batches.
-pub fn forward_matches_tape() {
+/// a transposed view (not row-major); one [`DenseStack`] serves two batches. The fused path
+/// runs on `kernel` (and [`forward`], which takes the process's kernel, when that is it).
+pub fn forward_matches_tape(kernel: Kernel) {
     let nets: [(&[usize], &[bool]); 3] = [
         (&[27, 128, 128, 128, 1], &[true, true, true, false]),
         (&[5, 40, 1, 33, 1], &[true, false, true, true]),
@@ -55,15 +57,19 @@ pub fn forward_matches_tape() {
         let m = 2 * CHUNK_ROWS + 37;
         let x = filled((m, widths[0]), 0, 2.0);
         let mut out = Array2::<f32>::zeros((m, out_w));
-        forward(x.view(), &layers, out.view_mut());
-        assert_close(&out, &tape_forward(x.view(), &ws, &bs, relu), &format!("{widths:?}, {m} rows"));
+        let stack = DenseStack::with_kernel(kernel, &layers);
+        if kernel == gemm::kernel() {
+            forward(x.view(), &layers, out.view_mut());
+        } else {
+            stack.forward(x.view(), out.view_mut());
+        }
+        assert_close(&out, &tape_forward(x.view(), &ws, &bs, relu), &format!("{kernel}: {widths:?}, {m} rows"));
 
-        let stack = DenseStack::new(&layers);
         let xt = filled((widths[0], 7), 3, 2.0);
         let mut small = Array2::<f32>::zeros((7, out_w));
         stack.forward(xt.t(), small.view_mut());
-        assert_close(&small, &tape_forward(xt.t(), &ws, &bs, relu), &format!("{widths:?}, transposed input"));
+        assert_close(&small, &tape_forward(xt.t(), &ws, &bs, relu), &format!("{kernel}: {widths:?}, transposed input"));
         stack.forward(x.view(), out.view_mut());
-        assert_close(&out, &tape_forward(x.view(), &ws, &bs, relu), &format!("{widths:?}, reused stack"));
+        assert_close(&out, &tape_forward(x.view(), &ws, &bs, relu), &format!("{kernel}: {widths:?}, reused stack"));
     }
 }

@@ -1,17 +1,29 @@
-//! Shared by `fused_train.rs` (the process's default GEMM kernel) and
-//! `fused_train_portable.rs` (`NSR_GEMM=portable`): the fused training step against the
-//! generic tape on the same network and loss.
+//! Shared by `fused_train.rs` (every SIMD kernel) and `fused_train_portable.rs`
+//! (`NSR_GEMM=portable`): the fused training step on a chosen kernel against the generic tape
+//! on the process's kernel, on the same network and loss.
 //!
-//! Why the masks agree: the tape's `linear` and the fused forward call the same GEMM kernel,
-//! which sums each output element over k in one fixed order whatever the row blocking, so
-//! the pre-activations, and with them the ReLU masks, are bitwise equal on both paths. Only
+//! Why the masks agree: the tape's `linear` and the fused forward sum each output element over
+//! k in one fixed order whatever the row blocking: the same kernel's, or, for two SIMD
+//! kernels, the same order in both (`tests/gemm.rs` checks that they give the same bits). So
+//! the pre-activations, and with them the ReLU masks, are bitwise equal on both paths; only
 //! the backward sums differ in order.
 
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, s};
-use nsr_autodiff::fused::{ReluMlp, RowCotangents, StepOutput, gradients, step};
+use nsr_autodiff::fused::{ReluMlp, RowCotangents, StepOutput, gradients_with, step_with};
+use nsr_autodiff::gemm::Kernel;
 use nsr_autodiff::{Tape, Var, concat, grad};
 use std::ops::Range;
 use std::sync::Mutex;
+
+/// The kernels this CPU can run that round like the process's kernel (which the tape uses):
+/// every SIMD kernel when that is one, else the portable kernel alone.
+pub fn kernels_like_tape() -> Vec<Kernel> {
+    let simd = |k: Kernel| k != Kernel::Portable;
+    let tape = nsr_autodiff::gemm::kernel();
+    let kernels: Vec<Kernel> = Kernel::ALL.into_iter().filter(|&k| k.available() && simd(k) == simd(tape)).collect();
+    eprintln!("tape on {tape}; fused step on {kernels:?}");
+    kernels
+}
 
 /// Deterministic data (xorshift), so failures reproduce.
 pub struct Rng(u64);
@@ -169,9 +181,9 @@ fn rel(a: impl IntoIterator<Item = f32>, b: impl IntoIterator<Item = f32> + Clon
     a.into_iter().zip(b).fold(0.0f32, |m, (x, y)| m.max((x - y).abs())) / scale
 }
 
-/// Runs one step both ways and returns the worst norm-wise relative error of `d` (each set),
-/// `dd/dE` and the gradient.
-pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f32 {
+/// Runs one step both ways (the fused one on `kernel`) and returns the worst norm-wise
+/// relative error of `d` (each set), `dd/dE` and the gradient.
+pub fn compare(kernel: Kernel, net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f32 {
     // Tape: d on both sets, dd/dE with create_graph, the loss, then gradients of the weights.
     let tape = Tape::new();
     let params: Vec<Var<f32>> =
@@ -191,9 +203,9 @@ pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f3
     let mlp = net.mlp();
     let cot = Fixed { cs: &cs, ce: &ce, cg: &cg, asked: Mutex::new(Vec::new()) };
     let mut got: Vec<Array2<f32>> = want.iter().map(|w| Array2::from_elem(w.shape(), f32::NAN)).collect();
-    let fwd = step(&mlp, xs.view(), xe.view(), &cot, &mut got);
+    let fwd = step_with(kernel, &mlp, xs.view(), xe.view(), &cot, &mut got);
     check_asked(&mut cot.asked.lock().unwrap(), &fwd);
-    let (d_only, g_only) = gradients(&mlp, xe.view());
+    let (d_only, g_only) = gradients_with(kernel, &mlp, xe.view());
     assert_eq!(d_only, fwd.d_gradient, "gradients() differs from the step's first half");
     assert_eq!(g_only, fwd.grad, "gradients() differs from the step's first half");
 
@@ -211,9 +223,9 @@ pub fn compare(net: &Net, xs: &Array2<f32>, xe: &Array2<f32>, loss: &Loss) -> f3
 
 /// Both losses, with and without skips, on row counts that straddle the chunk (128 rows; in
 /// a one-thread pool the 1100 + 1030 rows make 4 parts of more than 256 rows each), the
-/// kernels' 6- and 12-row tiles and 32- and 64-column panels (widths 29 to 45), and an uneven
-/// split over parts; also a single layer.
-pub fn run_all(tol: f32) {
+/// kernels' 6- and 12-row tiles and 16-, 32- and 64-column panels (widths 29 to 45), and an uneven
+/// split over parts; also a single layer. The fused step runs on `kernel`.
+pub fn run_all(kernel: Kernel, tol: f32) {
     let f = 7;
     let mut rng = Rng::new(3);
     let cases: [(&[usize], &[usize]); 4] =
@@ -233,11 +245,11 @@ pub fn run_all(tol: f32) {
                 if ns == 0 && name == "sdf" {
                     continue; // mean over no surface rows is NaN on the tape.
                 }
-                let err = compare(&net, &xs, &xe, loss.as_ref());
-                eprintln!("hidden {hidden:?} skips {skips:?} rows {ns}+{ne} {name}: rel err {err:.2e}");
+                let err = compare(kernel, &net, &xs, &xe, loss.as_ref());
+                eprintln!("{kernel}: hidden {hidden:?} skips {skips:?} rows {ns}+{ne} {name}: rel err {err:.2e}");
                 assert!(
                     err <= tol,
-                    "hidden {hidden:?} skips {skips:?} rows {ns}+{ne} {name}: rel err {err:e} > {tol:e}"
+                    "{kernel}: hidden {hidden:?} skips {skips:?} rows {ns}+{ne} {name}: rel err {err:e} > {tol:e}"
                 );
             }
         }

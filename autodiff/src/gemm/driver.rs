@@ -1,0 +1,300 @@
+//! The loops around the register tile ([`super::simd`]), written once for every instruction
+//! set: which tile covers which part of C, what is packed, and which threads run what.
+//!
+//! - [`gemm`]: `C = epi(alpha A B)` for any shapes and layouts, BLIS-like: B packed once into
+//!   `KC x width` panels (in L1 while a packed `MC x KC` block of A sits in L2), row blocks of
+//!   C split over the cores.
+//! - [`rows_packed`]: `C = epi(A B)` for a chunk of rows against a [`Packed`] weight, on the
+//!   calling thread. With K <= 155 and N = 128, packing A by scalar gathers costs about a
+//!   third of the multiply, and the weights would be repacked for every chunk; here the tile
+//!   broadcasts A straight from its rows, and one panel of B stays in L1 while the chunk's rows
+//!   stream past it from L2 (panel-major order).
+//! - [`at_b`]: `C = epi(P^T U)` for weight gradients, on the calling thread: a row of P and a
+//!   row of U at each depth are contiguous, so neither is packed.
+//!
+//! The depth blocks ([`KC`], [`GRAD_KC`]) are the same for every instruction set, so every
+//! SIMD kernel rounds the same way.
+
+use super::Epilogue;
+use super::packed::{Packed, pack_panels};
+use super::simd::{KMajor, Out, RowMajor, Simd, Tile};
+use crate::par::for_ranges;
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, CowArray, Ix2};
+use std::cell::Cell;
+
+/// Depth of one block of the general kernel: 256 x 32 floats of B (32 KiB, AVX-512) fit a
+/// 48 KiB L1.
+pub(super) const KC: usize = 256;
+/// Most rows of A packed at once (120 x 256 floats = 120 KiB, inside a 512 KiB L2); a
+/// multiple of every tile height.
+const MC_MAX: usize = 120;
+/// Below this many multiply-adds the general kernel runs on one thread (a fork costs ~5-10 us).
+const PAR_MIN_FLOPS: usize = 1 << 19;
+/// Depth block of [`at_b`] (measured with AVX-512 on 256-row chunks: 8% faster than
+/// unblocked): one block's U panel and P columns stay in L1 across the row tiles.
+const GRAD_KC: usize = 64;
+
+thread_local! {
+    static PACK_A: Cell<Vec<f32>> = const { Cell::new(Vec::new()) };
+    static PACK_B: Cell<Vec<f32>> = const { Cell::new(Vec::new()) };
+}
+
+/// Whether `x` is rows of contiguous floats at a nonnegative row stride (strides of axes of
+/// length 1 do not matter; ndarray reports 0 for some of them).
+fn rows_ok(x: &ArrayView2<'_, f32>) -> bool {
+    (x.ncols() <= 1 || x.strides()[1] == 1) && (x.nrows() <= 1 || x.strides()[0] >= 0)
+}
+
+/// Row stride of a view [`rows_ok`] accepted (0 for a single row, where it is never used).
+fn ld(x: &ArrayView2<'_, f32>) -> usize {
+    if x.nrows() > 1 { x.strides()[0] as usize } else { 0 }
+}
+
+/// `x` itself when [`rows_ok`], else a row-major copy.
+fn as_rows<'a>(x: ArrayView2<'a, f32>) -> CowArray<'a, f32, Ix2> {
+    if rows_ok(&x) { CowArray::from(x) } else { CowArray::from(x.as_standard_layout().into_owned()) }
+}
+
+/// The epilogue's pointers at C's origin (for the last depth block; see [`Out::block`]).
+fn out(c: &mut ArrayViewMut2<'_, f32>, alpha: f32, epi: &Epilogue<'_>) -> Out {
+    let c = c.view_mut();
+    Out {
+        c: c.as_ptr() as *mut f32,
+        ldc: ld(&c.view()),
+        w: 0,
+        alpha,
+        accumulate: epi.accumulate,
+        bias: epi.bias.map(<[f32]>::as_ptr),
+        relu: epi.relu,
+        mask: epi.mask.as_ref().map(|h| (h.as_ptr(), ld(h))),
+    }
+}
+
+impl Out {
+    /// The store of one depth block: blocks after the first add to C, and only the last
+    /// applies the bias, ReLU and mask.
+    fn block(self, first: bool, last: bool) -> Out {
+        let accumulate = self.accumulate || !first;
+        if last { Out { accumulate, ..self } } else { Out { accumulate, bias: None, relu: false, mask: None, ..self } }
+    }
+}
+
+/// Checks shapes and the epilogue; false when there is nothing to compute.
+fn check(m: usize, k: usize, k2: usize, n: usize, c: (usize, usize), epi: &Epilogue<'_>) -> bool {
+    assert_eq!(k, k2, "inner dimensions differ");
+    assert_eq!(c, (m, n), "output shape");
+    epi.check(m, n);
+    m > 0 && n > 0
+}
+
+/// `C = epi(alpha A B)`, any layouts, over the cores unless `parallel` is false (for callers
+/// that already split work).
+///
+/// # Panics
+/// If the CPU lacks `S`, the shapes disagree, or the epilogue does not fit C.
+pub(super) fn gemm<S: Simd>(
+    alpha: f32,
+    a: ArrayView2<'_, f32>,
+    b: ArrayView2<'_, f32>,
+    mut c: ArrayViewMut2<'_, f32>,
+    epi: Epilogue<'_>,
+    parallel: bool,
+) {
+    assert!(S::available(), "the CPU lacks this kernel's instruction set");
+    let ((m, k), (k2, n)) = (a.dim(), b.dim());
+    if !check(m, k, k2, n, c.dim(), &epi) {
+        return;
+    }
+    if k == 0 || alpha == 0.0 || !rows_ok(&c.view()) || epi.mask.is_some_and(|h| !rows_ok(&h)) {
+        // Degenerate or rare layouts: compute into a row-major temporary and fold it in.
+        let mut tmp = Array2::<f32>::zeros((m, n));
+        if k > 0 && alpha != 0.0 {
+            gemm::<S>(alpha, a, b, tmp.view_mut(), Epilogue::default(), parallel);
+        }
+        epi.fold(c, tmp.view());
+        return;
+    }
+    let (mr, width) = (S::GEMM_H, S::GEMM_V * S::LANES);
+    let mut bp = PACK_B.take();
+    pack_panels(&b, width, KC, &mut bp);
+    let base = out(&mut c, alpha, &epi);
+    let serial = !parallel || m * n * k < PAR_MIN_FLOPS;
+    let threads = if serial { 1 } else { rayon::current_num_threads().max(1) };
+    let mc = MC_MAX.min(m.div_ceil(threads).div_ceil(mr) * mr);
+    let blocks = m.div_ceil(mc);
+    let run = |range: std::ops::Range<usize>| {
+        let mut pa = PACK_A.take();
+        pa.resize(mc * KC.min(k), 0.0);
+        for blk in range {
+            let r0 = blk * mc;
+            // SAFETY: each block writes only rows r0..r0+rows of C, disjoint across tasks.
+            unsafe { block::<S>(&a, r0, mc.min(m - r0), n, &bp, &mut pa, base) };
+        }
+        PACK_A.set(pa);
+    };
+    if serial {
+        let _g = crate::ftz::FtzGuard::new();
+        run(0..blocks);
+    } else {
+        for_ranges(blocks, 1, run);
+    }
+    PACK_B.set(bp);
+}
+
+/// Packs rows `r0..r0+rows`, depths `k0..k0+kc` of A into `[micro-panel][kk][mr]`, zero
+/// padded to whole micro-panels.
+fn pack_a(a: &ArrayView2<'_, f32>, r0: usize, rows: usize, k0: usize, kc: usize, mr: usize, out: &mut [f32]) {
+    let (rs, cs) = (a.strides()[0], a.strides()[1]);
+    let base = a.as_ptr();
+    for (mp, dst) in out[..rows.div_ceil(mr) * kc * mr].chunks_exact_mut(kc * mr).enumerate() {
+        let h = mr.min(rows - mp * mr);
+        for i in 0..mr {
+            if i < h {
+                let r = (r0 + mp * mr + i) as isize;
+                for kk in 0..kc {
+                    // SAFETY: (r, k0 + kk) is inside A, so the strided offset is in bounds.
+                    dst[kk * mr + i] = unsafe { *base.offset(r * rs + (k0 + kk) as isize * cs) };
+                }
+            } else {
+                (0..kc).for_each(|kk| dst[kk * mr + i] = 0.0);
+            }
+        }
+    }
+}
+
+/// Rows `r0..r0+rows` of C against all of B (packed by [`pack_panels`]), depth block by
+/// depth block.
+///
+/// # Safety
+/// `base` describes a row-major C (and epilogue) holding those rows; the CPU has `S`.
+unsafe fn block<S: Simd>(
+    a: &ArrayView2<'_, f32>,
+    r0: usize,
+    rows: usize,
+    n: usize,
+    bp: &[f32],
+    pa: &mut [f32],
+    base: Out,
+) {
+    let (k, mr, width) = (a.ncols(), S::GEMM_H, S::GEMM_V * S::LANES);
+    let panels = n.div_ceil(width);
+    for kb in (0..k).step_by(KC) {
+        let kc = KC.min(k - kb);
+        pack_a(a, r0, rows, kb, kc, mr, pa);
+        let out = base.block(kb == 0, kb + kc == k);
+        for p in 0..panels {
+            let c0 = p * width;
+            let w = width.min(n - c0);
+            let b = bp[kb * panels * width + p * kc * width..].as_ptr();
+            for mp in 0..rows.div_ceil(mr) {
+                // SAFETY: the caller guarantees C's rows; the packed panels are zero padded and
+                // the store is masked to the w live columns.
+                unsafe {
+                    let t = Tile {
+                        k: kc,
+                        a: KMajor { ptr: pa[mp * kc * mr..].as_ptr(), ld: mr },
+                        b,
+                        ldb: width,
+                        out: out.at(r0 + mp * mr, c0, w),
+                    };
+                    S::deep_tile::<false>(&t, mr.min(rows - mp * mr), w.div_ceil(S::LANES));
+                }
+            }
+        }
+    }
+}
+
+/// `C = epi(A B)` with B packed for `S` ([`Packed`]), on the calling thread. A may have any
+/// layout (copied when its rows are not contiguous); C and the mask need contiguous rows.
+///
+/// # Panics
+/// If the CPU lacks `S`, `b` was packed for another tile width, shapes disagree, or C or the
+/// mask do not have unit column strides.
+pub(super) fn rows_packed<S: Simd>(
+    a: ArrayView2<'_, f32>,
+    b: &Packed,
+    mut c: ArrayViewMut2<'_, f32>,
+    epi: Epilogue<'_>,
+) {
+    assert!(S::available(), "the CPU lacks this kernel's instruction set");
+    let (m, k) = a.dim();
+    let (k2, n) = b.dim();
+    let width = S::ROWS_V * S::LANES;
+    assert_eq!(b.width, width, "packed for another kernel");
+    if !check(m, k, k2, n, c.dim(), &epi) {
+        return;
+    }
+    assert!(rows_ok(&c.view()), "C needs unit column stride");
+    assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
+    let a = as_rows(a);
+    let (ap, lda) = (a.as_ptr(), ld(&a.view()));
+    let base = out(&mut c, 1.0, &epi);
+    for p in 0..n.div_ceil(width) {
+        let c0 = p * width;
+        let w = width.min(n - c0);
+        let panel = b.data()[p * k * width..].as_ptr();
+        for r0 in (0..m).step_by(S::ROWS_H) {
+            // SAFETY: the CPU has S; rows r0.. of A, C and the mask exist, the panel holds
+            // k x width floats, and the store is masked to the w live columns.
+            unsafe {
+                let t = Tile {
+                    k,
+                    a: RowMajor { ptr: ap.add(r0 * lda), ld: lda },
+                    b: panel,
+                    ldb: width,
+                    out: base.at(r0, c0, w),
+                };
+                S::rows_tile::<false>(&t, S::ROWS_H.min(m - r0), w.div_ceil(S::LANES));
+            }
+        }
+    }
+}
+
+/// `C = epi(P^T U)` with P `k x m`, U `k x n`, on the calling thread (copied when their rows
+/// are not contiguous; C and the mask need contiguous rows).
+///
+/// # Panics
+/// If the CPU lacks `S`, shapes disagree, or C or the mask do not have unit column strides.
+pub(super) fn at_b<S: Simd>(
+    p: ArrayView2<'_, f32>,
+    u: ArrayView2<'_, f32>,
+    mut c: ArrayViewMut2<'_, f32>,
+    epi: Epilogue<'_>,
+) {
+    assert!(S::available(), "the CPU lacks this kernel's instruction set");
+    let ((k, m), (k2, n)) = (p.dim(), u.dim());
+    if !check(m, k, k2, n, c.dim(), &epi) {
+        return;
+    }
+    assert!(rows_ok(&c.view()), "C needs unit column stride");
+    assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
+    let (p, u) = (as_rows(p), as_rows(u));
+    let (pp, ldp, up, ldu) = (p.as_ptr(), ld(&p.view()), u.as_ptr(), ld(&u.view()));
+    let width = S::GRAD_V * S::LANES;
+    let base = out(&mut c, 1.0, &epi);
+    // At least one depth block, so that k = 0 still writes C = epi(0).
+    let blocks = k.div_ceil(GRAD_KC).max(1);
+    for blk in 0..blocks {
+        let (k0, last) = (blk * GRAD_KC, blk + 1 == blocks);
+        let kc = GRAD_KC.min(k - k0);
+        let out = base.block(blk == 0, last);
+        for c0 in (0..n).step_by(width) {
+            let w = width.min(n - c0);
+            for r0 in (0..m).step_by(S::GRAD_H) {
+                // SAFETY: the CPU has S; rows k0..k0+kc, columns r0.. of P and c0..c0+w of U
+                // exist (the last vector loaded masked when partial), as do C's rows r0...
+                unsafe {
+                    let t = Tile {
+                        k: kc,
+                        a: KMajor { ptr: pp.add(k0 * ldp + r0), ld: ldp },
+                        b: up.add(k0 * ldu + c0),
+                        ldb: ldu,
+                        out: out.at(r0, c0, w),
+                    };
+                    let (h, v) = (S::GRAD_H.min(m - r0), w.div_ceil(S::LANES));
+                    if w % S::LANES == 0 { S::deep_tile::<false>(&t, h, v) } else { S::deep_tile::<true>(&t, h, v) }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,73 @@
+//! B operands packed into column panels: once per weight for [`Kernel::rows_packed`], once
+//! per call for the general kernel.
+
+use super::Kernel;
+use ndarray::ArrayView2;
+
+/// A `k x n` matrix packed for one kernel's [`Kernel::rows_packed`]: column panels as wide as
+/// that kernel's register tile, `[panel][k][width]`, zero padded, so the tile loads B with
+/// plain aligned-size loads from one contiguous stream; for the portable kernel, a row-major
+/// copy (one panel `n` wide). Pack a weight once per step, not once per chunk.
+pub struct Packed {
+    pub(super) kernel: Kernel,
+    pub(super) k: usize,
+    pub(super) n: usize,
+    pub(super) width: usize,
+    data: Vec<f32>,
+}
+
+impl Packed {
+    /// Packs `b` (any layout) for `kernel`, panels `width` wide (`n` for a row-major copy).
+    pub(super) fn new(kernel: Kernel, b: ArrayView2<'_, f32>, width: usize) -> Packed {
+        let (k, n) = b.dim();
+        let width = width.max(1);
+        let mut data = Vec::new();
+        pack_panels(&b, width, k.max(1), &mut data);
+        Packed { kernel, k, n, width, data }
+    }
+
+    /// The packed floats.
+    pub(super) fn data(&self) -> &[f32] {
+        &self.data
+    }
+
+    /// The kernel it was packed for.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// `(k, n)`.
+    pub fn dim(&self) -> (usize, usize) {
+        (self.k, self.n)
+    }
+
+    /// The matrix as it was, row-major (only a portable packing is laid out so).
+    pub(super) fn row_major(&self) -> ArrayView2<'_, f32> {
+        assert!(self.width == self.n || self.n == 0, "a row-major packing");
+        ArrayView2::from_shape((self.k, self.n), &self.data()[..self.k * self.n]).expect("k x n floats")
+    }
+}
+
+/// Packs `b` (`k x n`, any layout) into `out` as `[depth block][panel][kk][width]`: depth
+/// blocks of `kc` rows, in each `n / width` (rounded up) panels of `kc x width` floats, the
+/// columns past n zero.
+pub(super) fn pack_panels(b: &ArrayView2<'_, f32>, width: usize, kc: usize, out: &mut Vec<f32>) {
+    let (k, n) = b.dim();
+    let panels = n.div_ceil(width);
+    out.clear();
+    out.resize(k * panels * width, 0.0);
+    for (kk, row) in b.rows().into_iter().enumerate() {
+        let (block, kb) = (kk / kc * kc, kk % kc);
+        let depth = kc.min(k - block);
+        let base = block * panels * width;
+        for p in 0..panels {
+            let c0 = p * width;
+            let w = width.min(n - c0);
+            let dst = &mut out[base + (p * depth + kb) * width..][..w];
+            match row.as_slice() {
+                Some(s) => dst.copy_from_slice(&s[c0..c0 + w]),
+                None => dst.iter_mut().zip(row.iter().skip(c0)).for_each(|(d, &s)| *d = s),
+            }
+        }
+    }
+}
