@@ -8,12 +8,15 @@
 //!
 //! Central types: [`Tape`] (records ops), [`Var`] (a value on a tape; every op is a method),
 //! [`grad`] (reverse mode), [`ParamSet`] (named parameters) and [`optim::Adam`].
-//! `f32` is for work, `f64` for gradient checks; matrix multiplies of `f32` run on an AVX-512
-//! kernel when the CPU has one (see [`gemm`]), with bias and ReLU folded into its epilogue by
-//! [`Var::linear`]. [`fused::forward`] runs a stack of dense layers without a tape, chunked so
-//! activations stay in cache (inference for rendering); [`fused::step`] is a ReLU MLP's training
-//! pass with an input-gradient loss scheduled by hand (7 GEMM passes instead of the tape's 9, each
-//! chunk of rows forward and backward while it is in cache, tested against the tape). Hot loops flush denormals ([`ftz`]).
+//! `f32` is for work, `f64` for gradient checks. Matrix multiplies of `f32` run on the best of
+//! three kernels the CPU can run ([`gemm::Kernel`], chosen once per process, `NSR_GEMM`
+//! overrides): AVX-512F, AVX2 + FMA (AMD Zen 1-3 and older Intel; the two give the same bits),
+//! or matrixmultiply; each folds bias, ReLU and a saved ReLU mask into its epilogue
+//! ([`gemm::Epilogue`], used by [`Var::linear`]). [`fused::forward`] runs a stack of dense
+//! layers without a tape, chunked so activations stay in cache (inference for rendering);
+//! [`fused::step`] is a ReLU MLP's training pass with an input-gradient loss scheduled by hand
+//! (7 GEMM passes instead of the tape's 9, each chunk of rows forward and backward while it is in
+//! cache, tested against the tape on every kernel). Hot loops flush denormals ([`ftz`]).
 //!
 //! Values are 2-D: points are `N x 3`, biases `1 x C`, losses `1 x 1`; broadcasting follows
 //! numpy on both axes. Make a fresh [`Tape`] per step; [`Tape::no_grad`] records nothing.

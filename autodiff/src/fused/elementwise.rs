@@ -27,7 +27,7 @@ pub(super) fn view_mut(buf: &mut [f32], stride: usize, rows: Range<usize>, width
 }
 
 /// Defines `$name(kernel, args..)`: `$body` compiled for the instruction set of `kernel`
-/// (AVX-512; the crate's baseline is SSE2, where LLVM turns these loops into
+/// (AVX-512 or AVX2 + FMA; the crate's baseline is SSE2, where LLVM turns these loops into
 /// scalar conditional stores), or as is for the portable kernel. The same code in every
 /// version, so all give the same bits (no FMA contraction in Rust).
 macro_rules! simd {
@@ -42,10 +42,16 @@ macro_rules! simd {
                 unsafe fn zmm($($arg: $ty),*) $(-> $ret)? {
                     body($($arg),*)
                 }
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn ymm($($arg: $ty),*) $(-> $ret)? {
+                    body($($arg),*)
+                }
                 debug_assert!(kernel.available(), "{kernel} kernel on a CPU without it");
                 match kernel {
                     // SAFETY: the schedules run only kernels the CPU has (they assert it).
                     Kernel::Avx512 => return unsafe { zmm($($arg),*) },
+                    // SAFETY: as above.
+                    Kernel::Avx2 => return unsafe { ymm($($arg),*) },
                     Kernel::Portable => {}
                 }
             }

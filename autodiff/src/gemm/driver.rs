@@ -23,7 +23,7 @@ use ndarray::{Array2, ArrayView2, ArrayViewMut2, CowArray, Ix2};
 use std::cell::Cell;
 
 /// Depth of one block of the general kernel: 256 x 32 floats of B (32 KiB, AVX-512) fit a
-/// 48 KiB L1.
+/// 48 KiB L1, 256 x 16 (16 KiB, AVX2) a 32 KiB one.
 pub(super) const KC: usize = 256;
 /// Most rows of A packed at once (120 x 256 floats = 120 KiB, inside a 512 KiB L2); a
 /// multiple of every tile height.

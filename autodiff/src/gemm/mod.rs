@@ -10,14 +10,18 @@
 //!   forward and backward products;
 //! - [`Kernel::at_b`]: `C = epi(P^T U)` on the calling thread: their weight gradients.
 //!
-//! The kernels: [`Kernel::Avx512`] (AVX-512F, 32 zmm registers) is one register tile and one
-//! set of loops written over a vector type (`simd.rs`, `driver.rs`), with tile shapes sized
-//! for its register file (`avx512.rs`). [`Kernel::Portable`] is ndarray's matrixmultiply (one
-//! thread) with the epilogue as a separate pass, for other CPUs.
+//! The kernels: [`Kernel::Avx512`] (AVX-512F, 32 zmm registers) and [`Kernel::Avx2`] (AVX2 +
+//! FMA, 16 ymm registers: AMD Zen 1-3, older Intel) share one tile and one set of loops,
+//! written over a vector type (`simd.rs`, `driver.rs`), with tile shapes sized for each
+//! register file (`avx512.rs`, `avx2.rs`); both sum every element over k in the same order
+//! with one FMA per term, so they give the same bits. [`Kernel::Portable`] is ndarray's
+//! matrixmultiply (one thread) with the epilogue as a separate pass, for other CPUs.
 //!
-//! [`kernel`] picks the best the CPU has, once per process; `NSR_GEMM=avx512|portable` forces
-//! one. `f64` (gradient checks) always takes matrixmultiply ([`dgemm`]).
+//! [`kernel`] picks the best the CPU has, once per process; `NSR_GEMM=avx512|avx2|portable`
+//! forces one. `f64` (gradient checks) always takes matrixmultiply ([`dgemm`]).
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 mod driver;
@@ -39,6 +43,8 @@ use std::sync::OnceLock;
 pub enum Kernel {
     /// AVX-512F, multi-threaded general GEMM.
     Avx512,
+    /// AVX2 + FMA, multi-threaded general GEMM.
+    Avx2,
     /// ndarray's (matrixmultiply) portable kernel, one thread, the epilogue a separate pass.
     Portable,
 }
@@ -52,6 +58,11 @@ macro_rules! by_isa {
                 type $S = avx512::Avx512;
                 $simd
             }
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => {
+                type $S = avx2::Avx2;
+                $simd
+            }
             Kernel::Portable => $portable,
             #[allow(unreachable_patterns)]
             k => panic!("the {k} kernel needs an x86-64 CPU"),
@@ -61,7 +72,7 @@ macro_rules! by_isa {
 
 impl Kernel {
     /// Every kernel, fastest first.
-    pub const ALL: [Kernel; 2] = [Kernel::Avx512, Kernel::Portable];
+    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Portable];
 
     /// Whether this CPU can run the kernel.
     pub fn available(self) -> bool {
@@ -81,6 +92,7 @@ impl Kernel {
     pub fn name(self) -> &'static str {
         match self {
             Kernel::Avx512 => "avx512",
+            Kernel::Avx2 => "avx2",
             Kernel::Portable => "portable",
         }
     }

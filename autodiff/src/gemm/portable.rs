@@ -1,4 +1,4 @@
-//! The fallback for CPUs without AVX-512 (and for `f64`): ndarray's `general_mat_mul`
+//! The fallback for CPUs without AVX2 + FMA (and for `f64`): ndarray's `general_mat_mul`
 //! (matrixmultiply, one thread), then one pass for the epilogue.
 
 use super::{Epilogue, Packed};

@@ -11,7 +11,7 @@
 //! An instruction set implements [`Simd`] (a dozen one-instruction operations) and invokes
 //! [`isa_tiles!`], which compiles the depth loop and the store with its target features and
 //! maps run-time tile sizes onto the constant ones. Every kernel sums each output element over
-//! k in order, one FMA per term, from zero, so kernels built on it give the same bits.
+//! k in order, one FMA per term, from zero: the AVX2 and AVX-512 kernels give the same bits.
 
 /// Vector operations of one instruction set, plus the tile shapes tuned for it.
 ///
