@@ -16,7 +16,7 @@
 //! SIMD kernel rounds the same way.
 
 use super::Epilogue;
-use super::packed::{Packed, pack_panels};
+use super::packed::{Aligned, Packed, pack_panels};
 use super::simd::{KMajor, Out, RowMajor, Simd, Tile};
 use crate::par::for_ranges;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, CowArray, Ix2};
@@ -36,7 +36,7 @@ const GRAD_KC: usize = 64;
 
 thread_local! {
     static PACK_A: Cell<Vec<f32>> = const { Cell::new(Vec::new()) };
-    static PACK_B: Cell<Vec<f32>> = const { Cell::new(Vec::new()) };
+    static PACK_B: Cell<Aligned> = Cell::new(Aligned::default());
 }
 
 /// Whether `x` is rows of contiguous floats at a nonnegative row stride (strides of axes of
@@ -172,7 +172,7 @@ unsafe fn block<S: Simd>(
     r0: usize,
     rows: usize,
     n: usize,
-    bp: &[f32],
+    bp: &Aligned,
     pa: &mut [f32],
     base: Out,
 ) {
@@ -185,7 +185,7 @@ unsafe fn block<S: Simd>(
         for p in 0..panels {
             let c0 = p * width;
             let w = width.min(n - c0);
-            let b = bp[kb * panels * width + p * kc * width..].as_ptr();
+            let b = bp.get()[kb * panels * width + p * kc * width..].as_ptr();
             for mp in 0..rows.div_ceil(mr) {
                 // SAFETY: the caller guarantees C's rows; the packed panels are zero padded and
                 // the store is masked to the w live columns.
