@@ -142,21 +142,27 @@ pub(super) fn gemm<S: Simd>(
 }
 
 /// Packs rows `r0..r0+rows`, depths `k0..k0+kc` of A into `[micro-panel][kk][mr]`, zero
-/// padded to whole micro-panels.
+/// padded to whole micro-panels. Reads along A's unit-stride axis: a transposed A (the tape's
+/// weight gradients, `X^T G`) gathers a row of the micro-panel from one contiguous run.
 fn pack_a(a: &ArrayView2<'_, f32>, r0: usize, rows: usize, k0: usize, kc: usize, mr: usize, out: &mut [f32]) {
     let (rs, cs) = (a.strides()[0], a.strides()[1]);
     let base = a.as_ptr();
+    // SAFETY (both loops): (r, kk) with r < r0 + rows <= m and kk < k0 + kc <= k is inside A.
+    let at = |r: usize, kk: usize| unsafe { *base.offset(r as isize * rs + kk as isize * cs) };
     for (mp, dst) in out[..rows.div_ceil(mr) * kc * mr].chunks_exact_mut(kc * mr).enumerate() {
-        let h = mr.min(rows - mp * mr);
-        for i in 0..mr {
-            if i < h {
-                let r = (r0 + mp * mr + i) as isize;
-                for kk in 0..kc {
-                    // SAFETY: (r, k0 + kk) is inside A, so the strided offset is in bounds.
-                    dst[kk * mr + i] = unsafe { *base.offset(r * rs + (k0 + kk) as isize * cs) };
+        let (top, h) = (r0 + mp * mr, mr.min(rows - mp * mr));
+        if rs == 1 && cs != 1 {
+            for (kk, d) in dst.chunks_exact_mut(mr).enumerate() {
+                d[..h].iter_mut().enumerate().for_each(|(i, d)| *d = at(top + i, k0 + kk));
+                d[h..].fill(0.0);
+            }
+        } else {
+            for i in 0..mr {
+                if i < h {
+                    (0..kc).for_each(|kk| dst[kk * mr + i] = at(top + i, k0 + kk));
+                } else {
+                    (0..kc).for_each(|kk| dst[kk * mr + i] = 0.0);
                 }
-            } else {
-                (0..kc).for_each(|kk| dst[kk * mr + i] = 0.0);
             }
         }
     }
