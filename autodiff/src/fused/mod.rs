@@ -2,7 +2,7 @@
 //! order, chunked to stay in cache. The products themselves are [`crate::gemm`]'s, on the
 //! kernel the caller picks (the process's by default); nothing here names an instruction set.
 //!
-//! [`forward`] (or [`DenseStack`], packed once for many calls) runs a stack of dense layers
+//! [`forward()`] (or [`DenseStack`], packed once for many calls) runs a stack of dense layers
 //! for inference (rendering), chunked so activations stay in cache. [`step`] is one training
 //! step of a ReLU MLP under a loss on its values and input gradients: values, their gradients with
 //! respect to the features, and the weight gradients of any row-wise loss on both
