@@ -11,8 +11,8 @@
 //!
 //! This core's peak is 2 FMAs of 8 lanes per cycle, half AVX-512's: a loop of independent FMAs
 //! runs at 110 GFLOP/s in ymm and 210 in zmm here. The row product reaches about 87% of that
-//! (96 GFLOP/s, AVX-512's 75%: 172), `at_b` 80% (88; AVX-512 143), the general kernel 79% at
-//! 4096 x 128 x 128 (87; AVX-512 118).
+//! (96 GFLOP/s, AVX-512's 75%: 172), `at_b` 80% (88; AVX-512 143), the general kernel 87% at
+//! 4096 x 128 x 128 (96; AVX-512 165).
 
 use super::simd::{Simd, isa_tiles, simd_ops};
 use std::arch::x86_64::*;

@@ -1,7 +1,8 @@
 //! AVX-512F: 32 zmm registers of 16 floats, edge lanes by mask registers.
 //!
 //! Tile shapes (measured alone, one thread, data in L2):
-//! - general kernel 12 x 32: 24 accumulators, two FMAs per broadcast of packed A;
+//! - general kernel on a packed A (transposed or strided) 12 x 32: 24 accumulators, two FMAs
+//!   per broadcast of the packed A; on an A with contiguous rows it uses the row tile;
 //! - `rows_packed` 6 x 64 (four zmm, panels 64 wide): loads 10 vectors per 24 FMAs where
 //!   12 x 32 loads 14, needs 6 row pointers of A where 12 spill into a chain of address
 //!   additions, and reads each row of A twice per 128 columns, not 4 times (160-168 GFLOP/s

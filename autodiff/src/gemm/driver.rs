@@ -2,8 +2,12 @@
 //! set: which tile covers which part of C, what is packed, and which threads run what.
 //!
 //! - [`gemm`]: `C = epi(alpha A B)` for any shapes and layouts, BLIS-like: B packed once into
-//!   `KC x width` panels (in L1 while a packed `MC x KC` block of A sits in L2), row blocks of
-//!   C split over the cores.
+//!   `KC x width` panels (in L1 while an `MC x KC` block of A sits in L2), row blocks of C split
+//!   over the cores. An A with contiguous rows (the tape's forward products) is broadcast from
+//!   them by the row tile, as in `rows_packed`; any other A (a transposed one: the weight
+//!   gradients `X^T G`) is packed into micro-panels for the general tile. Skipping the packing
+//!   measured, one thread, best of many: 4096 x 128 x 128 AVX-512 118 -> 165 GFLOP/s, AVX2
+//!   87 -> 96; 4096 x 27 x 128 AVX-512 110 -> 138, AVX2 75 -> 83.
 //! - [`rows_packed`]: `C = epi(A B)` for a chunk of rows against a [`Packed`] weight, on the
 //!   calling thread. With K <= 155 and N = 128, packing A by scalar gathers costs about a
 //!   third of the multiply, and the weights would be repacked for every chunk; here the tile
@@ -21,6 +25,7 @@ use super::simd::{KMajor, Out, RowMajor, Simd, Tile};
 use crate::par::for_ranges;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, CowArray, Ix2};
 use std::cell::Cell;
+use std::ops::Range;
 
 /// Depth of one block of the general kernel: 256 x 32 floats of B (32 KiB, AVX-512) fit a
 /// 48 KiB L1, 256 x 16 (16 KiB, AVX2) a 32 KiB one.
@@ -114,7 +119,10 @@ pub(super) fn gemm<S: Simd>(
         epi.fold(c, tmp.view());
         return;
     }
-    let (mr, width) = (S::GEMM_H, S::GEMM_V * S::LANES);
+    // A with contiguous rows is broadcast from them by the row tile, as in rows_packed: packing
+    // it would cost a scalar gather per element, a large part of the work at small k.
+    let direct = rows_ok(&a);
+    let (mr, width) = if direct { (S::ROWS_H, S::ROWS_V * S::LANES) } else { (S::GEMM_H, S::GEMM_V * S::LANES) };
     let mut bp = PACK_B.take();
     pack_panels(&b, width, KC, &mut bp);
     let base = out(&mut c, alpha, &epi);
@@ -124,11 +132,19 @@ pub(super) fn gemm<S: Simd>(
     let blocks = m.div_ceil(mc);
     let run = |range: std::ops::Range<usize>| {
         let mut pa = PACK_A.take();
-        pa.resize(mc * KC.min(k), 0.0);
+        if !direct {
+            pa.resize(mc * KC.min(k), 0.0);
+        }
         for blk in range {
-            let r0 = blk * mc;
+            let (r0, rows) = (blk * mc, mc.min(m - blk * mc));
             // SAFETY: each block writes only rows r0..r0+rows of C, disjoint across tasks.
-            unsafe { block::<S>(&a, r0, mc.min(m - r0), n, &bp, &mut pa, base) };
+            unsafe {
+                if direct {
+                    row_block::<S>(&a, r0..r0 + rows, n, bp.get(), KC, base)
+                } else {
+                    block::<S>(&a, r0, rows, n, &bp, &mut pa, base)
+                }
+            }
         }
         PACK_A.set(pa);
     };
@@ -225,32 +241,46 @@ pub(super) fn rows_packed<S: Simd>(
     assert!(S::available(), "the CPU lacks this kernel's instruction set");
     let (m, k) = a.dim();
     let (k2, n) = b.dim();
-    let width = S::ROWS_V * S::LANES;
-    assert_eq!(b.width, width, "packed for another kernel");
+    assert_eq!(b.width, S::ROWS_V * S::LANES, "packed for another kernel");
     if !check(m, k, k2, n, c.dim(), &epi) {
         return;
     }
     assert!(rows_ok(&c.view()), "C needs unit column stride");
     assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
     let a = as_rows(a);
-    let (ap, lda) = (a.as_ptr(), ld(&a.view()));
     let base = out(&mut c, 1.0, &epi);
-    for p in 0..n.div_ceil(width) {
-        let c0 = p * width;
-        let w = width.min(n - c0);
-        let panel = b.data()[p * k * width..].as_ptr();
-        for r0 in (0..m).step_by(S::ROWS_H) {
-            // SAFETY: the CPU has S; rows r0.. of A, C and the mask exist, the panel holds
-            // k x width floats, and the store is masked to the w live columns.
-            unsafe {
-                let t = Tile {
-                    k,
-                    a: RowMajor { ptr: ap.add(r0 * lda), ld: lda },
-                    b: panel,
-                    ldb: width,
-                    out: base.at(r0, c0, w),
-                };
-                S::rows_tile::<false>(&t, S::ROWS_H.min(m - r0), w.div_ceil(S::LANES));
+    // SAFETY: the CPU has S; A's rows are contiguous, C and the mask hold m rows, and the
+    // packing is one depth block of k rows.
+    unsafe { row_block::<S>(&a.view(), 0..m, n, b.data(), k.max(1), base) }
+}
+
+/// Rows `rows` of C against B packed by [`pack_panels`] at the row tile's width in depth blocks
+/// of `kc`, A broadcast straight from its (contiguous) rows: panel by panel, so one panel of B
+/// stays in L1 while the rows stream past it from L2.
+///
+/// # Safety
+/// The CPU has `S`; A's rows are contiguous; `base` describes a C (and epilogue) with unit
+/// column stride holding those rows.
+unsafe fn row_block<S: Simd>(a: &ArrayView2<'_, f32>, rows: Range<usize>, n: usize, bp: &[f32], kc: usize, base: Out) {
+    let (k, width) = (a.ncols(), S::ROWS_V * S::LANES);
+    let (ap, lda) = (a.as_ptr(), ld(a));
+    let panels = n.div_ceil(width);
+    // At least one depth block, so that k = 0 still writes C = epi(0).
+    for kb in (0..k.max(1)).step_by(kc) {
+        let depth = kc.min(k - kb);
+        let out = base.block(kb == 0, kb + depth >= k);
+        for p in 0..panels {
+            let c0 = p * width;
+            let w = width.min(n - c0);
+            let panel = bp[(kb * panels + p * depth) * width..].as_ptr();
+            for r0 in rows.clone().step_by(S::ROWS_H) {
+                // SAFETY: as the caller guarantees; the panel holds depth x width floats and the
+                // store is masked to the w live columns.
+                unsafe {
+                    let a = RowMajor { ptr: ap.add(r0 * lda + kb), ld: lda };
+                    let t = Tile { k: depth, a, b: panel, ldb: width, out: out.at(r0, c0, w) };
+                    S::rows_tile::<false>(&t, S::ROWS_H.min(rows.end - r0), w.div_ceil(S::LANES));
+                }
             }
         }
     }

@@ -30,9 +30,9 @@ pub(super) unsafe trait Simd: Copy + 'static {
     const ROWS_H: usize;
     /// Vectors of the `rows_packed` tile (its panel is `ROWS_V * LANES` floats wide).
     const ROWS_V: usize;
-    /// Rows of the general kernel's tile (the height of its packed A micro-panels).
+    /// Rows of the general kernel's tile on a packed A (the height of its micro-panels).
     const GEMM_H: usize;
-    /// Vectors of the general kernel's tile.
+    /// Vectors of the general kernel's tile on a packed A.
     const GEMM_V: usize;
     /// Rows of the [`at_b`](super::driver::at_b) tile.
     const GRAD_H: usize;
