@@ -54,7 +54,9 @@ impl Packed {
 pub(super) fn pack_panels(b: &ArrayView2<'_, f32>, width: usize, kc: usize, out: &mut Aligned) {
     let (k, n) = b.dim();
     let panels = n.div_ceil(width);
-    let out = out.zeroed(k * panels * width);
+    // Every float is written below (the columns past n as zeros), so the buffer is not cleared
+    // first: for the weight gradients' B (4096 x 128) that was a second 2 MiB of stores.
+    let out = out.resize(k * panels * width);
     for (kk, row) in b.rows().into_iter().enumerate() {
         let (block, kb) = (kk / kc * kc, kk % kc);
         let depth = kc.min(k - block);
@@ -62,11 +64,12 @@ pub(super) fn pack_panels(b: &ArrayView2<'_, f32>, width: usize, kc: usize, out:
         for p in 0..panels {
             let c0 = p * width;
             let w = width.min(n - c0);
-            let dst = &mut out[base + (p * depth + kb) * width..][..w];
+            let (dst, pad) = out[base + (p * depth + kb) * width..][..width].split_at_mut(w);
             match row.as_slice() {
                 Some(s) => dst.copy_from_slice(&s[c0..c0 + w]),
                 None => dst.iter_mut().zip(row.iter().skip(c0)).for_each(|(d, &s)| *d = s),
             }
+            pad.fill(0.0);
         }
     }
 }
@@ -83,18 +86,20 @@ pub(super) struct Aligned {
 }
 
 impl Aligned {
-    /// `len` zeros (reusing the allocation).
-    pub fn zeroed(&mut self, len: usize) -> &mut [f32] {
+    /// `len` floats, reusing the allocation (the contents are whatever they were: zeros where
+    /// it grew, old values elsewhere).
+    pub fn resize(&mut self, len: usize) -> &mut [f32] {
         /// Floats in 64 bytes: the most an aligned start can be past the allocation's.
         const SLACK: usize = 16;
-        self.buf.clear();
-        self.buf.resize(len + SLACK, 0.0);
+        if self.buf.len() < len + SLACK {
+            self.buf.resize(len + SLACK, 0.0);
+        }
         self.start = self.buf.as_ptr().align_offset(64).min(SLACK);
         self.len = len;
         &mut self.buf[self.start..self.start + len]
     }
 
-    /// The floats [`Aligned::zeroed`] made.
+    /// The floats [`Aligned::resize`] made.
     pub fn get(&self) -> &[f32] {
         &self.buf[self.start..self.start + self.len]
     }
