@@ -1,6 +1,6 @@
 //! Every f32 kernel this CPU can run, each selected explicitly ([`Kernel::ALL`] filtered by
-//! [`Kernel::available`], not `NSR_GEMM`), against an f64 reference: the three operations
-//! (general, packed-B rows, `P^T U`), every epilogue combination, m, n and k over
+//! [`Kernel::available`], not `NSR_GEMM`), against an f64 reference: the four operations
+//! (general, packed-B rows, `P^T U`, dot products), every epilogue combination, m, n and k over
 //! {0, 1, 5, 17, 63, 64, 65, 129} (edges of every tile and panel width), contiguous and
 //! strided views, transposed operands, and several thread counts.
 //!
@@ -212,6 +212,11 @@ fn run_kernel(kernel: Kernel, case: &Case, strided: bool) -> Vec<Array2<f32>> {
     out.extend(sweep(case, strided, 1.0, &format!("{kernel} at_b"), &mut |c, epi| {
         kernel.at_b(p.view(), b.view(), c, epi)
     }));
+    // A B with B given as its transpose (stored n x k, so its rows are contiguous).
+    let bt = Buffer::new(&case.b.t().to_owned(), strided);
+    out.extend(sweep(case, strided, 1.0, &format!("{kernel} rows_dot"), &mut |c, epi| {
+        kernel.rows_dot(a.view(), bt.view(), c, epi)
+    }));
     out
 }
 
@@ -234,7 +239,8 @@ fn every_kernel_matches_reference_on_every_epilogue_and_edge() {
             if kernel == Kernel::Portable {
                 continue;
             }
-            // The SIMD kernels sum in the same order with the same depth blocks: same bits.
+            // The SIMD kernels sum in the same order with the same depth blocks (and the dot
+            // products in the same 16 partial sums): same bits.
             match &simd {
                 None => simd = Some((kernel, got)),
                 Some((first, want)) => {
@@ -288,7 +294,7 @@ fn general_kernel_on_transposes_long_depths_and_thread_counts() {
                         kernel.gemm(0.5, case.a.view(), case.b.view(), cf.view_mut(), epi, true);
                         case.check(cf.view(), 0.5, flags, &format!("{kernel} gemm into column-major C"));
                     }
-                    // rows_packed and at_b take transposed inputs too (copied row-major first).
+                    // rows_packed, at_b and rows_dot take transposed inputs too (copied row-major first).
                     let packed = kernel.pack(bt.t());
                     let mut c = Array2::zeros((m, n));
                     kernel.rows_packed(at.t(), &packed, c.view_mut(), Epilogue::default());
@@ -300,6 +306,8 @@ fn general_kernel_on_transposes_long_depths_and_thread_counts() {
                     );
                     kernel.at_b(case.a.t(), bt.t(), c.view_mut(), Epilogue::default());
                     case.check(c.view(), 1.0, Flags::all().next().unwrap(), &format!("{kernel} at_b transposed"));
+                    kernel.rows_dot(at.t(), case.b.t(), c.view_mut(), Epilogue::default());
+                    case.check(c.view(), 1.0, Flags::all().next().unwrap(), &format!("{kernel} rows_dot transposed"));
                 }
             });
         }

@@ -35,12 +35,14 @@ unsafe impl Simd for Avx2 {
     const GEMM_V: usize = 2;
     const GRAD_H: usize = 6;
     const GRAD_V: usize = 2;
+    const DOT_H: usize = 2;
+    const DOT_O: usize = 3;
 
     fn available() -> bool {
         is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
     }
 
-    isa_tiles!("avx2,fma", rows: [6 5 4 3 2 1] x [2 1], deep: [6 5 4 3 2 1] x [2 1]);
+    isa_tiles!("avx2,fma", rows: [6 5 4 3 2 1] x [2 1], deep: [6 5 4 3 2 1] x [2 1], dot: [2 1] x [3 2 1] by 2);
 
     simd_ops! {
         zero() = _mm256_setzero_ps(),
@@ -57,5 +59,21 @@ unsafe impl Simd for Avx2 {
         // maxps returns its second operand when either is NaN.
         relu(a) = _mm256_max_ps(a, _mm256_setzero_ps()),
         keep_positive(h, r) = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(h, _mm256_setzero_ps()), r),
+        sum_halves(v) = sum_halves_256(v),
+    }
+}
+
+/// The lanes of `v` summed by halves (lane `i` plus lane `i + 4`, then `i + 2`, then `i + 1`):
+/// [`Simd::sum_halves`] of both kernels.
+///
+/// # Safety
+/// The CPU has AVX.
+#[inline(always)]
+pub(super) unsafe fn sum_halves_256(v: __m256) -> f32 {
+    // SAFETY: as the caller guarantees.
+    unsafe {
+        let q = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+        let d = _mm_add_ps(q, _mm_movehl_ps(q, q));
+        _mm_cvtss_f32(_mm_add_ss(d, _mm_shuffle_ps::<0b01>(d, d)))
     }
 }

@@ -10,6 +10,7 @@
 //! - `at_b` 12 x 32 (P is broadcast from one contiguous row, so 12 rows need one pointer;
 //!   6 x 64 measured 4% slower).
 
+use super::avx2::sum_halves_256;
 use super::simd::{Simd, isa_tiles, simd_ops};
 use std::arch::x86_64::*;
 
@@ -31,12 +32,19 @@ unsafe impl Simd for Avx512 {
     const GEMM_V: usize = 2;
     const GRAD_H: usize = 12;
     const GRAD_V: usize = 2;
+    const DOT_H: usize = 4;
+    const DOT_O: usize = 4;
 
     fn available() -> bool {
         is_x86_feature_detected!("avx512f")
     }
 
-    isa_tiles!("avx512f", rows: [6 5 4 3 2 1] x [4 3 2 1], deep: [12 11 10 9 8 7 6 5 4 3 2 1] x [2 1]);
+    isa_tiles!(
+        "avx512f",
+        rows: [6 5 4 3 2 1] x [4 3 2 1],
+        deep: [12 11 10 9 8 7 6 5 4 3 2 1] x [2 1],
+        dot: [4 3 2 1] x [4 3 2 1] by 1
+    );
 
     simd_ops! {
         zero() = _mm512_setzero_ps(),
@@ -52,5 +60,10 @@ unsafe impl Simd for Avx512 {
         // maxps returns its second operand when either is NaN.
         relu(a) = _mm512_max_ps(a, _mm512_setzero_ps()),
         keep_positive(h, r) = _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(h, _mm512_setzero_ps()), r),
+        // The upper 256 bits onto the lower (an f64 extract: f32x8 needs AVX-512DQ), then AVX2's.
+        sum_halves(v) = sum_halves_256(_mm256_add_ps(
+            _mm512_castps512_ps256(v),
+            _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(v))),
+        )),
     }
 }

@@ -46,22 +46,22 @@ thread_local! {
 
 /// Whether `x` is rows of contiguous floats at a nonnegative row stride (strides of axes of
 /// length 1 do not matter; ndarray reports 0 for some of them).
-fn rows_ok(x: &ArrayView2<'_, f32>) -> bool {
+pub(super) fn rows_ok(x: &ArrayView2<'_, f32>) -> bool {
     (x.ncols() <= 1 || x.strides()[1] == 1) && (x.nrows() <= 1 || x.strides()[0] >= 0)
 }
 
 /// Row stride of a view [`rows_ok`] accepted (0 for a single row, where it is never used).
-fn ld(x: &ArrayView2<'_, f32>) -> usize {
+pub(super) fn ld(x: &ArrayView2<'_, f32>) -> usize {
     if x.nrows() > 1 { x.strides()[0] as usize } else { 0 }
 }
 
 /// `x` itself when [`rows_ok`], else a row-major copy.
-fn as_rows<'a>(x: ArrayView2<'a, f32>) -> CowArray<'a, f32, Ix2> {
+pub(super) fn as_rows<'a>(x: ArrayView2<'a, f32>) -> CowArray<'a, f32, Ix2> {
     if rows_ok(&x) { CowArray::from(x) } else { CowArray::from(x.as_standard_layout().into_owned()) }
 }
 
 /// The epilogue's pointers at C's origin (for the last depth block; see [`Out::block`]).
-fn out(c: &mut ArrayViewMut2<'_, f32>, alpha: f32, epi: &Epilogue<'_>) -> Out {
+pub(super) fn out(c: &mut ArrayViewMut2<'_, f32>, alpha: f32, epi: &Epilogue<'_>) -> Out {
     let c = c.view_mut();
     Out {
         c: c.as_ptr() as *mut f32,
@@ -85,7 +85,7 @@ impl Out {
 }
 
 /// Checks shapes and the epilogue; false when there is nothing to compute.
-fn check(m: usize, k: usize, k2: usize, n: usize, c: (usize, usize), epi: &Epilogue<'_>) -> bool {
+pub(super) fn check(m: usize, k: usize, k2: usize, n: usize, c: (usize, usize), epi: &Epilogue<'_>) -> bool {
     assert_eq!(k, k2, "inner dimensions differ");
     assert_eq!(c, (m, n), "output shape");
     epi.check(m, n);

@@ -1,6 +1,6 @@
 //! Matrix multiply kernels: one per instruction set behind one dispatch layer, [`Kernel`].
 //!
-//! Every kernel offers the same three operations, each with the same [`Epilogue`]
+//! Every kernel offers the same four operations, each with the same [`Epilogue`]
 //! (accumulate, bias row, ReLU, a saved ReLU mask), applied to a register tile before it is
 //! stored so that no pass re-reads the result:
 //! - [`Kernel::gemm`]: `C = epi(alpha A B)` for any shapes and layouts, split over the cores by
@@ -8,7 +8,9 @@
 //! - [`Kernel::rows_packed`]: `C = epi(A B)` on the calling thread for a chunk of rows against
 //!   a weight packed once for that kernel ([`Kernel::pack`], [`Packed`]): the fused schedules'
 //!   forward and backward products;
-//! - [`Kernel::at_b`]: `C = epi(P^T U)` on the calling thread: their weight gradients.
+//! - [`Kernel::at_b`]: `C = epi(P^T U)` on the calling thread: their weight gradients;
+//! - [`Kernel::rows_dot`]: `C = epi(A B)` from B's transpose, one dot product per element, on
+//!   the calling thread: outputs too narrow for a panel (a network's last layer of 1 or 3).
 //!
 //! The kernels: [`Kernel::Avx512`] (AVX-512F, 32 zmm registers) and [`Kernel::Avx2`] (AVX2 +
 //! FMA, 16 ymm registers: AMD Zen 1-3, older Intel) share one tile and one set of loops,
@@ -24,6 +26,7 @@
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
+mod dot;
 mod driver;
 mod epilogue;
 mod packed;
@@ -37,6 +40,13 @@ pub use packed::Packed;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, linalg::general_mat_mul};
 use std::fmt;
 use std::sync::OnceLock;
+
+/// The widest output [`Kernel::rows_dot`] computes faster than [`Kernel::rows_packed`] (which
+/// costs the same up to 16 columns). Measured on a 128-row chunk against a 128 x n weight, one
+/// thread, median of 41 x 100 calls, rows_dot against rows_packed: AVX-512 n = 1 1.0 against
+/// 4.7 us, n = 3 1.9 against 4.6, n = 4 3.5 against 4.6, n = 5 4.8 against 5.0, n = 8 6.9
+/// against 5.0; AVX2 n = 1 1.5 against 5.6, n = 3 2.7 against 5.5, n = 4 4.8 against 6.5.
+pub const NARROW: usize = 4;
 
 /// An `f32` matrix multiply kernel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -135,6 +145,25 @@ impl Kernel {
     pub fn rows_packed(self, a: ArrayView2<'_, f32>, b: &Packed, c: ArrayViewMut2<'_, f32>, epi: Epilogue<'_>) {
         assert_eq!(b.kernel, self, "B was packed for another kernel");
         by_isa!(self, S => driver::rows_packed::<S>(a, b, c, epi), portable => portable::rows_packed(a, b, c, epi))
+    }
+
+    /// `C = epi(A B)` with B given as its transpose `bt` (`n x k`), each element one dot
+    /// product of a row of A and a row of `bt`, on the calling thread: for outputs too narrow
+    /// for [`Kernel::rows_packed`], whose tile spreads C's columns over the lanes (n = 3 leaves
+    /// 13 of 16 idle, and every multiply-add costs a broadcast of A). A and `bt` may have any
+    /// layout (copied unless their rows are contiguous); C and the mask need unit column
+    /// strides. [`NARROW`] is the widest C it is the faster kernel for.
+    ///
+    /// # Panics
+    /// As [`Kernel::gemm`].
+    pub fn rows_dot(
+        self,
+        a: ArrayView2<'_, f32>,
+        bt: ArrayView2<'_, f32>,
+        c: ArrayViewMut2<'_, f32>,
+        epi: Epilogue<'_>,
+    ) {
+        by_isa!(self, S => dot::rows_dot::<S>(a, bt, c, epi), portable => portable::gemm(1.0, a, bt.t(), c, epi))
     }
 
     /// `C = epi(P^T U)` with P `k x m` and U `k x n` (weight gradients: rows of inputs and of

@@ -38,6 +38,10 @@ pub(super) unsafe trait Simd: Copy + 'static {
     const GRAD_H: usize;
     /// Vectors of the `at_b` tile.
     const GRAD_V: usize;
+    /// Rows of the [`rows_dot`](super::dot::rows_dot) tile.
+    const DOT_H: usize;
+    /// Outputs of the `rows_dot` tile (its dot products per row).
+    const DOT_O: usize;
 
     /// Whether this CPU has the instruction set.
     fn available() -> bool;
@@ -52,6 +56,11 @@ pub(super) unsafe trait Simd: Copy + 'static {
     /// # Safety
     /// As [`Tile`] describes.
     unsafe fn deep_tile<const EDGE: bool>(t: &Tile<KMajor>, h: usize, v: usize);
+    /// Runs a dot-product tile, `h <= DOT_H` rows by `o <= DOT_O` outputs.
+    ///
+    /// # Safety
+    /// As [`DotTile`](super::dot::DotTile) describes.
+    unsafe fn dot_tile(t: &super::dot::DotTile, h: usize, o: usize);
 
     /// All zeros.
     unsafe fn zero() -> Self::V;
@@ -77,6 +86,9 @@ pub(super) unsafe trait Simd: Copy + 'static {
     unsafe fn relu(a: Self::V) -> Self::V;
     /// `r` where `h > 0`, else 0 (NaN in `h` counts as not).
     unsafe fn keep_positive(h: Self::V, r: Self::V) -> Self::V;
+    /// The sum of the lanes, by halves: lane `i` plus lane `i + LANES / 2`, and so on down to
+    /// one lane (every kernel adds a dot product's partial sums in this tree).
+    unsafe fn sum_halves(v: Self::V) -> f32;
 }
 
 /// Implements the vector operations of [`Simd`] (inside an `unsafe impl Simd`) from a table:
@@ -95,7 +107,8 @@ macro_rules! simd_ops {
         add($aa:ident, $ab:ident) = $add:expr,
         mul($ma:ident, $mb:ident) = $mul:expr,
         relu($ra:ident) = $relu:expr,
-        keep_positive($kh:ident, $kr:ident) = $keep:expr $(,)?
+        keep_positive($kh:ident, $kr:ident) = $keep:expr,
+        sum_halves($hv:ident) = $halves:expr $(,)?
     ) => {
         // SAFETY (every operation): the CPU has the instruction set (the trait's contract), and
         // pointers are valid for the lanes touched (the caller's).
@@ -147,6 +160,10 @@ macro_rules! simd_ops {
         #[inline(always)]
         unsafe fn keep_positive($kh: Self::V, $kr: Self::V) -> Self::V {
             unsafe { $keep }
+        }
+        #[inline(always)]
+        unsafe fn sum_halves($hv: Self::V) -> f32 {
+            unsafe { $halves }
         }
     };
 }
@@ -327,18 +344,35 @@ unsafe fn load<S: Simd>(p: *const f32, full: bool, edge: S::Mask) -> S::V {
     unsafe { if full { S::load(p) } else { S::load_masked(p, edge) } }
 }
 
-/// Implements [`Simd::rows_tile`] and [`Simd::deep_tile`] for an instruction set (inside its
-/// `unsafe impl Simd`): the depth loop and the store compiled with `$features`, and a match
-/// from run-time tile sizes to the constant ones, for the heights and vector counts listed
-/// (each a function of its own; listing only the sizes a driver can ask for keeps the count
-/// down).
+/// Implements [`Simd::rows_tile`], [`Simd::deep_tile`] and [`Simd::dot_tile`] for an
+/// instruction set (inside its `unsafe impl Simd`): the depth loop and the store compiled with
+/// `$features`, and a match from run-time tile sizes to the constant ones, for the heights and
+/// vector (or output) counts listed (each a function of its own; listing only the sizes a driver
+/// can ask for keeps the count down). `by` is the number of vectors that hold
+/// [`DOT_LANES`](super::dot::DOT_LANES) floats.
 macro_rules! isa_tiles {
-    ($features:literal, rows: $rh:tt x $rv:tt, deep: $dh:tt x $dv:tt) => {
+    ($features:literal, rows: $rh:tt x $rv:tt, deep: $dh:tt x $dv:tt, dot: $oh:tt x $oo:tt by $parts:literal) => {
         unsafe fn rows_tile<const EDGE: bool>(t: &$crate::gemm::simd::Tile<$crate::gemm::simd::RowMajor>, h: usize, v: usize) {
             $crate::gemm::simd::isa_tiles!(@match $features, t, h, v, $rh, $rv)
         }
         unsafe fn deep_tile<const EDGE: bool>(t: &$crate::gemm::simd::Tile<$crate::gemm::simd::KMajor>, h: usize, v: usize) {
             $crate::gemm::simd::isa_tiles!(@match $features, t, h, v, $dh, $dv)
+        }
+        unsafe fn dot_tile(t: &$crate::gemm::dot::DotTile, h: usize, o: usize) {
+            $crate::gemm::simd::isa_tiles!(@dot_match t, h, o, $parts, $oh, $oo)
+        }
+    };
+    (@dot_match $t:ident, $h:ident, $o:ident, $parts:literal, [$($hs:literal)*], $os:tt) => {
+        match $h {
+            $($hs => $crate::gemm::simd::isa_tiles!(@dot_outputs $t, $hs, $o, $parts, $os),)*
+            _ => unreachable!("dot tile height {}", $h),
+        }
+    };
+    (@dot_outputs $t:ident, $hs:literal, $o:ident, $parts:literal, [$($os:literal)*]) => {
+        match $o {
+            // SAFETY: as the caller guarantees; `Self` is available (checked by the driver).
+            $($os => unsafe { dot::<$hs, $os, $parts>($t) },)*
+            _ => unreachable!("dot tile outputs {}", $o),
         }
     };
     (@match $features:literal, $t:ident, $h:ident, $v:ident, [$($hs:literal)*], $vs:tt) => {
@@ -379,6 +413,14 @@ macro_rules! isa_tiles {
                 let acc = products::<KMAJOR, EDGE, H, V>(t.k, t.a, t.b, t.ldb, t.out.w);
                 $crate::gemm::simd::store::<$isa, H, V>(acc, &t.out)
             }
+        }
+
+        /// [`dots`](crate::gemm::dot::dots) compiled for this instruction set.
+        #[target_feature(enable = $features)]
+        #[inline(never)]
+        unsafe fn dot<const H: usize, const O: usize, const P: usize>(t: &$crate::gemm::dot::DotTile) {
+            // SAFETY: as the caller guarantees.
+            unsafe { $crate::gemm::dot::dots::<$isa, H, O, P>(t) }
         }
     };
 }
