@@ -1,6 +1,6 @@
 //! What the fused schedules do between GEMMs: views into their saved row-major buffers, and
-//! the elementwise passes (ReLU masks, scaled sums, the 1-wide output layer's dot products),
-//! compiled for the instruction set of the schedule's GEMM kernel.
+//! the elementwise passes (ReLU masks, scaled sums), compiled for the instruction set of the
+//! schedule's GEMM kernel.
 
 use crate::gemm::Kernel;
 use ndarray::{ArrayView2, ArrayViewMut2, ShapeBuilder};
@@ -63,15 +63,13 @@ macro_rules! simd {
 }
 
 simd! {
-    /// `out[i, j] = [h[i, j] > 0] s_i w_j`: the output layer's backward through the last ReLU
-    /// (`s = 1` when `None`).
-    outer_masked(out: ArrayViewMut2<'_, f32>, s: Option<&[f32]>, w: &[f32], h: ArrayView2<'_, f32>) {
+    /// `out[i, j] = [h[i, j] > 0] w_j`: the output layer's backward through the last ReLU.
+    outer_masked(out: ArrayViewMut2<'_, f32>, w: &[f32], h: ArrayView2<'_, f32>) {
         let mut out = out;
-        for (i, (mut o, h)) in out.rows_mut().into_iter().zip(h.rows()).enumerate() {
-            let si = s.map_or(1.0, |s| s[i]);
+        for (mut o, h) in out.rows_mut().into_iter().zip(h.rows()) {
             let (o, h) = (o.as_slice_mut().expect("unit column stride"), h.as_slice().expect("unit column stride"));
             for ((o, &h), &w) in o.iter_mut().zip(h).zip(w) {
-                *o = if h > 0.0 { si * w } else { 0.0 };
+                *o = if h > 0.0 { w } else { 0.0 };
             }
         }
     }
@@ -98,25 +96,6 @@ simd! {
             for (y, &x) in acc.iter_mut().zip(row.as_slice().expect("unit column stride")) {
                 *y += si * x;
             }
-        }
-    }
-}
-
-simd! {
-    /// `d_i = a[i, ..] . w + b`, in 16 independent lanes per row so it vectorises.
-    matvec(d: &mut [f32], a: ArrayView2<'_, f32>, w: &[f32], b: f32) {
-        const LANES: usize = 16;
-        for (d, row) in d.iter_mut().zip(a.rows()) {
-            let x = row.as_slice().expect("unit column stride");
-            let mut acc = [0.0f32; LANES];
-            let (xc, wc) = (x.chunks_exact(LANES), w.chunks_exact(LANES));
-            let tail: f32 = xc.remainder().iter().zip(wc.remainder()).map(|(a, b)| a * b).sum();
-            for (a, w) in xc.zip(wc) {
-                for k in 0..LANES {
-                    acc[k] += a[k] * w[k];
-                }
-            }
-            *d = acc.iter().sum::<f32>() + tail + b;
         }
     }
 }

@@ -6,14 +6,13 @@
 //! runs a chunk of rows through *all* layers in two ping-pong buffers that stay in its L2 and
 //! are reused between calls, so the cost is the GEMMs' arithmetic. The weights are packed
 //! once ([`DenseStack::new`]) for the GEMM kernel's row product ([`Kernel::rows_packed`]),
-//! which folds bias and ReLU into its epilogue; a 1-wide output layer is a dot product per
-//! row, not a GEMM that would use one lane in 16. Tested against the generic tape on every
+//! which folds bias and ReLU into its epilogue; a narrow layer (a 1-wide output) is a dot product
+//! per row and output ([`Kernel::rows_dot`]), not a row tile that would use one lane in 16. Tested against the generic tape on every
 //! kernel (`tests/fused.rs`, `tests/fused_train_portable.rs`).
 
-use super::elementwise::matvec;
 use crate::gemm::{self, Epilogue, Kernel, Packed};
 use crate::par::{SendPtr, for_ranges};
-use ndarray::{ArrayView2, ArrayViewMut2};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2};
 use std::cell::RefCell;
 
 /// Rows per chunk: two 256 x 128 f32 buffers (256 KiB) stay in L2 beside the packed weights,
@@ -35,8 +34,8 @@ pub struct Dense<'a> {
 enum Weight {
     /// Packed for the row product.
     Packed(Packed),
-    /// The column of a 1-wide layer (a dot product per row).
-    Column(Vec<f32>),
+    /// `W^T` of a narrow layer (at most [`gemm::NARROW`] outputs: dot products).
+    Transposed(Array2<f32>),
 }
 
 /// A layer as [`DenseStack`] holds it.
@@ -84,8 +83,8 @@ impl DenseStack {
                 assert_eq!(l.bias.len(), l.weight.ncols(), "bias length");
                 let (ins, outs) = l.weight.dim();
                 width = outs;
-                let weight = if outs == 1 {
-                    Weight::Column(l.weight.column(0).to_vec())
+                let weight = if outs <= gemm::NARROW {
+                    Weight::Transposed(l.weight.t().as_standard_layout().into_owned())
                 } else {
                     Weight::Packed(kernel.pack(l.weight))
                 };
@@ -149,21 +148,11 @@ impl DenseStack {
         });
     }
 
-    fn layer(&self, x: ArrayView2<'_, f32>, l: &Layer, mut out: ArrayViewMut2<'_, f32>) {
+    fn layer(&self, x: ArrayView2<'_, f32>, l: &Layer, out: ArrayViewMut2<'_, f32>) {
+        let epi = Epilogue { bias: Some(&l.bias), relu: l.relu, ..Epilogue::default() };
         match &l.weight {
-            Weight::Packed(w) => self.kernel.rows_packed(
-                x,
-                w,
-                out,
-                Epilogue { bias: Some(&l.bias), relu: l.relu, ..Epilogue::default() },
-            ),
-            Weight::Column(column) => {
-                let d = out.as_slice_mut().expect("one contiguous column");
-                matvec(self.kernel, d, x, column, l.bias[0]);
-                if l.relu {
-                    d.iter_mut().for_each(|v| *v = if *v > 0.0 { *v } else { 0.0 });
-                }
-            }
+            Weight::Packed(w) => self.kernel.rows_packed(x, w, out, epi),
+            Weight::Transposed(wt) => self.kernel.rows_dot(x, wt.view(), out, epi),
         }
     }
 }

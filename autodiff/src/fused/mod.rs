@@ -14,9 +14,14 @@
 
 mod elementwise;
 mod forward;
+mod layers;
 mod net;
+mod parts;
 mod train;
+mod vjp;
 
 pub use forward::{CHUNK_ROWS, Dense, DenseStack, forward};
 pub use net::ReluMlp;
-pub use train::{RowCotangents, StepOutput, TRAIN_CHUNK_ROWS, gradients, gradients_with, step, step_with};
+pub use parts::TRAIN_CHUNK_ROWS;
+pub use train::{RowCotangents, StepOutput, gradients, gradients_with, step, step_with};
+pub use vjp::{Cotangents, values, vjp};

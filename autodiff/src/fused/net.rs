@@ -1,11 +1,13 @@
 //! The network the fused training step runs, and the widths derived from it once per call.
 
+use crate::gemm;
 use ndarray::ArrayView2;
 
-/// A ReLU MLP `E -> d`: layers `l = 0..n`, layer `l` computes `z = x_l W_l + b_l`, hidden
-/// layers apply ReLU, the last is linear with 1 output. `x_0 = E` (features, `N x F`). For
-/// `l` in `skips` (`l >= 1`), the layer input is the concatenation `[h_{l-1}, E]` along columns
-/// (hidden first, then the features), the course's `MLPWithInputSkips` convention.
+/// A ReLU MLP `E -> y`: layers `l = 0..n`, layer `l` computes `z = x_l W_l + b_l`, hidden
+/// layers apply ReLU, the last is linear (1 output for the training step, [`super::step`]; any
+/// width for the op's passes, [`super::values`] and [`super::vjp()`]). `x_0 = E` (features,
+/// `N x F`). For `l` in `skips` (`l >= 1`), the layer input is the concatenation `[h_{l-1}, E]`
+/// along columns (hidden first, then the features), the course's `MLPWithInputSkips` convention.
 pub struct ReluMlp<'a> {
     /// `(W_l, b_l)` per layer: `in x out` weight and `out` bias.
     pub layers: Vec<(ArrayView2<'a, f32>, &'a [f32])>,
@@ -18,7 +20,7 @@ pub struct ReluMlp<'a> {
 pub(super) struct Plan {
     /// Feature count F.
     pub features: usize,
-    /// Output width of each layer (the last is 1).
+    /// Output width of each layer.
     pub outs: Vec<usize>,
     /// Input width of each layer (`outs[l-1]`, plus F at skip layers).
     pub ins: Vec<usize>,
@@ -30,8 +32,7 @@ impl Plan {
     /// The widths of `mlp` on `features` inputs.
     ///
     /// # Panics
-    /// If the layers do not chain, the last does not have 1 output, or a skip index is 0 or
-    /// past the last layer.
+    /// If the layers do not chain or a skip index is 0 or past the last layer.
     pub fn new(mlp: &ReluMlp<'_>, features: usize) -> Plan {
         let n = mlp.layers.len();
         assert!(n > 0, "no layers");
@@ -50,13 +51,24 @@ impl Plan {
             ins.push(want);
             outs.push(w.ncols());
         }
-        assert_eq!(outs[n - 1], 1, "the last layer must have one output");
         Plan { features, outs, ins, skip }
     }
 
     /// Number of layers.
     pub fn layers(&self) -> usize {
         self.outs.len()
+    }
+
+    /// Output width of the network.
+    pub fn outputs(&self) -> usize {
+        self.outs[self.layers() - 1]
+    }
+
+    /// Whether the last layer is narrow ([`gemm::NARROW`] outputs or fewer): its forward is dot
+    /// products, and its weight gradient is kept transposed (`out x in`; for 1 output the same
+    /// floats as `in x out`).
+    pub fn transposed_top(&self) -> bool {
+        self.outputs() <= gemm::NARROW
     }
 
     /// Row stride of hidden layer `l`'s saved output: its width, plus room for the features
