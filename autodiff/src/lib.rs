@@ -16,7 +16,11 @@
 //! layers without a tape, chunked so activations stay in cache (inference for rendering);
 //! [`fused::step`] is a ReLU MLP's training pass with an input-gradient loss scheduled by hand
 //! (7 GEMM passes instead of the tape's 9, each chunk of rows forward and backward while it is in
-//! cache, tested against the tape on every kernel). Hot loops flush denormals ([`ftz`]).
+//! cache, tested against the tape on every kernel). [`relu_mlp`] puts a ReLU MLP on the tape as
+//! one op for `f32` ([`fused::values`] forward, [`fused::vjp()`] first-order backward, both
+//! chunked over the cores; recorded backward passes take the op-by-op network, so higher
+//! derivatives are the generic path's) and op by op for `f64`. Hot loops flush denormals
+//! ([`ftz`]).
 //!
 //! Values are 2-D: points are `N x 3`, biases `1 x C`, losses `1 x 1`; broadcasting follows
 //! numpy on both axes. Make a fresh [`Tape`] per step; [`Tape::no_grad`] records nothing.
@@ -51,7 +55,7 @@ mod var;
 
 pub use backward::{grad, grad_with_seeds};
 pub use error::{Error, Result};
-pub use ops::{concat, where_};
+pub use ops::{concat, relu_mlp, where_};
 pub use param::{Param, ParamSet};
 pub use real::Real;
 pub use tape::{RecordingGuard, Tape};

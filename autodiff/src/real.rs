@@ -1,10 +1,13 @@
 //! The scalar types a tape can carry: `f32` for work, `f64` for gradient checks.
 
+use crate::Var;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, LinalgScalar, ScalarOperand};
 use std::fmt::{Debug, Display};
 
 /// A floating-point element type. Only `f32` and `f64` implement it; the methods are the
-/// handful of elementary functions the ops need, so no external numeric trait is pulled in.
+/// handful of elementary functions the ops need, so no external numeric trait is pulled in,
+/// and the hooks where `f32` takes its own kernels (GEMM, the fused ReLU MLP) while `f64`
+/// keeps the generic path.
 pub trait Real:
     LinalgScalar + ScalarOperand + Send + Sync + Debug + Display + PartialOrd + Default + std::ops::Neg<Output = Self>
 {
@@ -51,18 +54,16 @@ pub trait Real:
         }
         c
     }
+    /// A ReLU MLP on the tape ([`crate::relu_mlp`]): op by op ([`crate::ops::relu_mlp_ops`]) by
+    /// default; `f32` records one op on the packed kernels ([`crate::ops::relu_mlp_fused`]).
+    fn relu_mlp(x: &Var<Self>, params: &[Var<Self>], skips: &[usize]) -> Var<Self> {
+        crate::ops::relu_mlp_ops(x, params, skips)
+    }
 }
 
 macro_rules! impl_real {
-    ($t:ty, $gemm:path, $gemm_bias:path, $product:path) => {
-        impl_real!(@impl $t, $gemm, $gemm_bias, {
-            fn product(a: ArrayView2<'_, Self>, b: ArrayView2<'_, Self>, bias: Option<&[Self]>, relu: bool) -> Array2<Self> {
-                $product(a, b, bias, relu)
-            }
-        });
-    };
-    ($t:ty, $gemm:path, $gemm_bias:path) => {
-        impl_real!(@impl $t, $gemm, $gemm_bias, {});
+    ($t:ty, $gemm:path, $gemm_bias:path $(, { $($extra:tt)* })?) => {
+        impl_real!(@impl $t, $gemm, $gemm_bias, { $($($extra)*)? });
     };
     (@impl $t:ty, $gemm:path, $gemm_bias:path, { $($extra:tt)* }) => {
         impl Real for $t {
@@ -137,5 +138,12 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f32, crate::gemm::sgemm, crate::gemm::sgemm_bias_act, crate::gemm::sproduct);
+impl_real!(f32, crate::gemm::sgemm, crate::gemm::sgemm_bias_act, {
+    fn product(a: ArrayView2<'_, Self>, b: ArrayView2<'_, Self>, bias: Option<&[Self]>, relu: bool) -> Array2<Self> {
+        crate::gemm::sproduct(a, b, bias, relu)
+    }
+    fn relu_mlp(x: &Var<Self>, params: &[Var<Self>], skips: &[usize]) -> Var<Self> {
+        crate::ops::relu_mlp_fused(crate::gemm::kernel(), x, params, skips)
+    }
+});
 impl_real!(f64, crate::gemm::dgemm, crate::gemm::gemm_bias_act_portable::<f64>);

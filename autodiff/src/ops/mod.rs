@@ -26,6 +26,7 @@ mod norm;
 mod operators;
 mod relu;
 mod relu_grad;
+mod relu_mlp;
 mod reshape;
 mod select;
 mod sigmoid;
@@ -39,6 +40,7 @@ mod sum;
 mod transpose;
 
 pub use concat::concat;
+pub use relu_mlp::{relu_mlp, relu_mlp_fused, relu_mlp_ops};
 pub use select::where_;
 
 use crate::Real;
