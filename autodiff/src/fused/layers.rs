@@ -11,32 +11,45 @@ use rayon::prelude::*;
 
 /// Weights in the forms the passes want, prepared once per call.
 pub(super) struct Weights {
-    /// `W_l` packed for the row product: every hidden layer, and the last unless it is narrow
-    /// ([`Plan::transposed_top`]; `None` then).
+    /// `W_l` packed for the row product: every hidden layer, and for a forward pass the last
+    /// unless it is narrow ([`Plan::transposed_top`]; `None` then).
     pub w: Vec<Option<Packed>>,
-    /// `W_l^T[.., hidden]` of each layer `l >= 1` (`u` and delta passes; `None` at 0).
+    /// `W_l^T[.., hidden]` of each layer `l >= 1` for a backward pass (`u` and delta passes;
+    /// `None` at 0).
     pub back: Vec<Option<Packed>>,
-    /// `W_l^T[.., features]`: all of `W_0^T`, and the feature rows' part at skip layers.
+    /// `W_l^T[.., features]` for a backward pass: all of `W_0^T`, and the feature rows' part at
+    /// skip layers.
     pub feat: Vec<Option<Packed>>,
     /// The last layer's `W^T` (`out x in`, row-major): the narrow forward's dot products; for
     /// one output, the weight column.
     pub last: Vec<f32>,
 }
 
+/// Which passes a call runs, so [`Weights::new`] packs only their forms.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(super) enum Passes {
+    /// The forward pass through every layer ([`super::values`]).
+    Forward,
+    /// The hidden layers forward, then backward (the training step, [`super::vjp()`]); a
+    /// narrow last layer forward too.
+    Backward,
+}
+
 impl Weights {
-    /// Packs every layer's forms, layers in parallel.
-    pub fn new(kernel: Kernel, plan: &Plan, mlp: &ReluMlp<'_>) -> Weights {
+    /// Packs every layer's forms for `passes`, layers in parallel.
+    pub fn new(kernel: Kernel, plan: &Plan, mlp: &ReluMlp<'_>, passes: Passes) -> Weights {
         let nl = plan.layers();
+        let backward = passes == Passes::Backward;
         type Forms = (Option<Packed>, Option<Packed>, Option<Packed>);
         let forms: Vec<Forms> = (0..nl)
             .into_par_iter()
             .map(|l| {
                 let w = mlp.layers[l].0;
                 let hp = if l == 0 { 0 } else { plan.outs[l - 1] };
-                let narrow = l + 1 == nl && plan.transposed_top();
-                let back = (l > 0).then(|| kernel.pack(w.t().slice(s![.., ..hp])));
-                let feat = (l == 0 || plan.skip[l]).then(|| kernel.pack(w.t().slice(s![.., hp..])));
-                ((!narrow).then(|| kernel.pack(w)), back, feat)
+                let forward = l + 1 < nl || !(backward || plan.transposed_top());
+                let back = (backward && l > 0).then(|| kernel.pack(w.t().slice(s![.., ..hp])));
+                let feat = (backward && (l == 0 || plan.skip[l])).then(|| kernel.pack(w.t().slice(s![.., hp..])));
+                (forward.then(|| kernel.pack(w)), back, feat)
             })
             .collect();
         let (mut w, mut back, mut feat) = (Vec::new(), Vec::new(), Vec::new());
@@ -91,7 +104,8 @@ pub(super) fn forward_rows(
         } else if let Some(out) = out.as_mut() {
             match &wts.w[l] {
                 Some(w) => kernel.rows_packed(a, w, out.view_mut(), epi),
-                None => kernel.rows_dot(a, wts.last_t(plan), out.view_mut(), epi),
+                None if plan.transposed_top() => kernel.rows_dot(a, wts.last_t(plan), out.view_mut(), epi),
+                None => panic!("a wide last layer forward needs the forward pass's weights"),
             }
         }
     }
@@ -100,7 +114,7 @@ pub(super) fn forward_rows(
 /// The ordinary backward pass of the chunk's first `n` rows, whose forward pass `acts` holds
 /// ([`forward_rows`]), given the cotangent `g` (`n x out`) of the outputs: with `params`, the
 /// weight and bias gradients added to the partials in `sc`; given `dx` (`n x F`), the features'
-/// cotangent added to it. With `delta_L = g` and masks `m_l = [h_l > 0]`: `dW_l += x_l^T
+/// cotangent written into it (overwriting; its contents may be anything). With `delta_L = g` and masks `m_l = [h_l > 0]`: `dW_l += x_l^T
 /// delta_l`, `db_l += colsum(delta_l)`, `delta_{l-1} = (delta_l W_l^T)[.., hidden] * m_{l-1}`,
 /// and `dx += (delta_l W_l^T)[.., features]` at layer 0 and every skip layer. A narrow last
 /// layer's weight gradient is kept transposed (`g^T x_L`: a product `n` rows deep and `out`
@@ -120,6 +134,7 @@ pub(super) fn backward_rows(
     let Scratch { ping, pong, gw, gb, fresh, .. } = sc;
     let top = plan.layers() - 1;
     let add = Epilogue { accumulate: true, ..Epilogue::default() };
+    let mut dx_written = false;
     for l in (0..=top).rev() {
         let (i, o) = (plan.ins[l], plan.outs[l]);
         let delta = if l == top { g.view() } else { view(ping, o, 0..n, o) };
@@ -140,7 +155,11 @@ pub(super) fn backward_rows(
             weighted_colsum(kernel, &mut gb[l], delta, None);
         }
         if let (Some(dx), Some(feat)) = (dx.as_mut(), &wts.feat[l]) {
-            kernel.rows_packed(delta, feat, dx.view_mut(), add);
+            // The first (highest) layer that reads the features overwrites: dx need not be
+            // cleared, nor read from memory once more (layer 0 always writes it).
+            let epi = Epilogue { accumulate: dx_written, ..Epilogue::default() };
+            kernel.rows_packed(delta, feat, dx.view_mut(), epi);
+            dx_written = true;
         }
         if let Some(back) = &wts.back[l] {
             let hp = plan.outs[l - 1];

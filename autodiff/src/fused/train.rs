@@ -23,7 +23,7 @@
 //! terms) do. The buffers are recycled between steps, so a step faults in no fresh pages.
 
 use super::elementwise::{add_scaled_rows, copy, outer_masked, view, view_mut, weighted_colsum};
-use super::layers::{Weights, backward_rows, forward_rows};
+use super::layers::{Passes, Weights, backward_rows, forward_rows};
 use super::net::{Plan, ReluMlp};
 use super::parts::{Acts, Scratch, Workspace, chunks, partition, run, split_rows, split_slice, sum_partials};
 use crate::gemm::{self, Epilogue, Kernel};
@@ -141,7 +141,7 @@ fn run_parts(
     assert_eq!(gradient_rows.ncols(), f, "value and gradient rows differ in width");
     assert_eq!(plan.outputs(), 1, "the training step's network has one output");
     let (ns, ne) = (value_rows.nrows(), gradient_rows.nrows());
-    let wts = Weights::new(kernel, plan, mlp);
+    let wts = Weights::new(kernel, plan, mlp, Passes::Backward);
     let ranges = partition(ns, ne);
     let mut workspaces = Workspace::take(ranges.len(), plan, true);
     let mut d_value = vec![0.0; ns];

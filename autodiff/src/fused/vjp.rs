@@ -13,11 +13,11 @@
 //! order whatever the chunking), so the backward's ReLU masks are the forward's.
 
 use super::elementwise::{copy, view_mut};
-use super::layers::{Weights, backward_rows, forward_rows};
+use super::layers::{Passes, Weights, backward_rows, forward_rows};
 use super::net::{Plan, ReluMlp};
 use super::parts::{Workspace, chunks, partition, run, split_rows, sum_partials};
-use crate::gemm::Kernel;
-use ndarray::{Array2, ArrayView2, s};
+use crate::gemm::{self, Kernel};
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, s};
 
 /// `y = MLP(x)` (`N x out`) for features `x` (`N x F`), on `kernel`: the hidden layers by the
 /// row product (bias and ReLU in its epilogue), the last by the row product or, when it is
@@ -29,20 +29,25 @@ use ndarray::{Array2, ArrayView2, s};
 pub fn values(kernel: Kernel, mlp: &ReluMlp<'_>, x: ArrayView2<'_, f32>) -> Array2<f32> {
     assert!(kernel.available(), "the {kernel} kernel needs an instruction set this CPU lacks");
     let plan = Plan::new(mlp, x.ncols());
-    let wts = Weights::new(kernel, &plan, mlp);
+    let wts = Weights::new(kernel, &plan, mlp, Passes::Forward);
     let f = plan.features;
     let ranges: Vec<_> = partition(x.nrows(), 0).into_iter().map(|(r, _)| r).collect();
     let mut workspaces = Workspace::take(ranges.len(), &plan, false);
-    let mut y = Array2::zeros((x.nrows(), plan.outputs()));
-    let ys = split_rows(y.view_mut(), ranges.iter().map(|r| r.len()));
-    run(workspaces.iter_mut().zip(&ranges).zip(ys).collect(), |((ws, rows), mut y)| {
-        let x = x.slice(s![rows.clone(), ..]);
-        for c in chunks(rows.len()) {
-            let n = c.len();
-            copy(view_mut(&mut ws.acts.x, f, 0..n, f), x.slice(s![c.clone(), ..]));
-            forward_rows(kernel, &plan, mlp, &wts, &mut ws.acts, n, Some(y.slice_mut(s![c, ..])));
-        }
-    });
+    let shape = (x.nrows(), plan.outputs());
+    // SAFETY: the last layer's product (k > 0: a layer has inputs) stores every row of y.
+    let y = unsafe {
+        gemm::fresh(shape, kernel.writes_every_element(), |y| {
+            let ys = split_rows(y, ranges.iter().map(|r| r.len()));
+            run(workspaces.iter_mut().zip(&ranges).zip(ys).collect(), |((ws, rows), mut y)| {
+                let x = x.slice(s![rows.clone(), ..]);
+                for c in chunks(rows.len()) {
+                    let n = c.len();
+                    copy(view_mut(&mut ws.acts.x, f, 0..n, f), x.slice(s![c.clone(), ..]));
+                    forward_rows(kernel, &plan, mlp, &wts, &mut ws.acts, n, Some(y.slice_mut(s![c, ..])));
+                }
+            })
+        })
+    };
     Workspace::recycle(workspaces);
     y
 }
@@ -79,13 +84,12 @@ pub fn vjp(
     let (m, f) = (x.nrows(), plan.features);
     assert_eq!(g.dim(), (m, plan.outputs()), "output cotangent shape");
     let g = g.as_standard_layout();
-    let wts = Weights::new(kernel, &plan, mlp);
+    let wts = Weights::new(kernel, &plan, mlp, Passes::Backward);
     let ranges: Vec<_> = partition(m, 0).into_iter().map(|(r, _)| r).collect();
     let mut workspaces = Workspace::take(ranges.len(), &plan, false);
-    let mut dx = want_x.then(|| Array2::zeros((m, f)));
-    {
-        let dxs: Vec<_> = match dx.as_mut() {
-            Some(dx) => split_rows(dx.view_mut(), ranges.iter().map(|r| r.len())).into_iter().map(Some).collect(),
+    let mut backward = |dx: Option<ArrayViewMut2<'_, f32>>| {
+        let dxs: Vec<_> = match dx {
+            Some(dx) => split_rows(dx, ranges.iter().map(|r| r.len())).into_iter().map(Some).collect(),
             None => ranges.iter().map(|_| None).collect(),
         };
         run(workspaces.iter_mut().zip(&ranges).zip(dxs).collect(), |((ws, rows), mut dx)| {
@@ -100,7 +104,14 @@ pub fn vjp(
             }
             sc.finish();
         });
-    }
+    };
+    let dx = if want_x {
+        // SAFETY: layer 0's product (k = out > 0) stores every row of dx (backward_rows).
+        Some(unsafe { gemm::fresh((m, f), kernel.writes_every_element(), |dx| backward(Some(dx))) })
+    } else {
+        backward(None);
+        None
+    };
     let mut params = Vec::new();
     if want_params {
         params = (0..plan.layers())

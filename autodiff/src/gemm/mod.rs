@@ -98,6 +98,13 @@ impl Kernel {
         Kernel::ALL.into_iter().find(|k| k.available()).unwrap_or(Kernel::Portable)
     }
 
+    /// Whether a product without accumulation on this kernel stores every element of a
+    /// row-major C (for k > 0) and reads none: true for the SIMD kernels; the portable kernel's
+    /// matrixmultiply is not promised to leave C unread.
+    pub(crate) fn writes_every_element(self) -> bool {
+        self != Kernel::Portable
+    }
+
     /// The name `NSR_GEMM` takes.
     pub fn name(self) -> &'static str {
         match self {
@@ -233,18 +240,34 @@ pub fn sproduct(a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>, bias: Option<&[f
     let (m, n) = (a.nrows(), b.ncols());
     let epi = Epilogue { bias, relu, ..Epilogue::default() };
     let kernel = kernel();
-    if kernel != Kernel::Portable && a.ncols() == b.nrows() && a.ncols() > 0 {
-        let mut c = Array2::<f32>::uninit((m, n));
-        // SAFETY: MaybeUninit<f32> has f32's layout; with no accumulation, k > 0 and a
-        // row-major C the SIMD kernels store every element of C and never read it.
-        let view = unsafe { ArrayViewMut2::from_shape_ptr((m, n), c.as_mut_ptr() as *mut f32) };
-        kernel.gemm(1.0, a, b, view, epi, true);
-        // SAFETY: fully written above.
-        unsafe { c.assume_init() }
-    } else {
-        let mut c = Array2::zeros((m, n));
-        kernel.gemm(1.0, a, b, c.view_mut(), epi, true);
-        c
+    let every = kernel.writes_every_element() && a.ncols() == b.nrows() && a.ncols() > 0;
+    // SAFETY: with no accumulation, k > 0 and a row-major C a SIMD kernel stores every element
+    // of C and never reads it.
+    unsafe { fresh((m, n), every, |c| kernel.gemm(1.0, a, b, c, epi, true)) }
+}
+
+/// A fresh row-major `f32` array that `write` fills: left uninitialised when `every` says
+/// `write` stores every element (a large `calloc` from a warm heap clears every byte first),
+/// else zeroed.
+///
+/// # Safety
+/// With `every`, `write` must store every element and read none before storing it.
+pub(crate) unsafe fn fresh(
+    shape: (usize, usize),
+    every: bool,
+    write: impl FnOnce(ArrayViewMut2<'_, f32>),
+) -> Array2<f32> {
+    if !every {
+        let mut c = Array2::zeros(shape);
+        write(c.view_mut());
+        return c;
+    }
+    let mut c = Array2::<f32>::uninit(shape);
+    // SAFETY: MaybeUninit<f32> has f32's layout; the caller stores every element before any
+    // is read.
+    unsafe {
+        write(ArrayViewMut2::from_shape_ptr(shape, c.as_mut_ptr() as *mut f32));
+        c.assume_init()
     }
 }
 

@@ -10,12 +10,13 @@
 //! The MLP holds no weights: [`Mlp::add_params`] registers them in a caller's [`ParamSet`] (one set, one
 //! optimiser, however many networks a model has), and the evaluation paths take them as a slice in layer order
 //! (`w0, b0, w1, b1, ...`): on a tape ([`Mlp::forward_var`], generic over the float so f64 gradient checks run
-//! the same code) or as the fused ReLU passes take them ([`Mlp::relu_mlp`]).
+//! the same code; [`Mlp::forward_fused`], the same network as one tape op when it is ReLU) or as the fused ReLU
+//! passes take them ([`Mlp::relu_mlp`]).
 
 use crate::{Error, Result};
 use nsr_autodiff::fused::ReluMlp;
 use nsr_autodiff::ndarray::Array2;
-use nsr_autodiff::{ParamSet, Real, Var, concat};
+use nsr_autodiff::{ParamSet, Real, Var, concat, relu_mlp};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -184,6 +185,17 @@ impl Mlp {
         h
     }
 
+    /// The network on a tape as [`Mlp::forward_var`] defines it, evaluated the fast way where there is one: with
+    /// ReLU, one tape op ([`nsr_autodiff::relu_mlp`]: for `f32` the fused forward and first-order backward on the
+    /// packed kernels, its recorded backward and `f64` op by op); otherwise [`Mlp::forward_var`] itself.
+    pub fn forward_fused<T: Real>(&self, w: &[Var<T>], x: &Var<T>) -> Var<T> {
+        assert_eq!(w.len(), self.param_count(), "one weight and one bias per layer");
+        match self.activation {
+            Activation::Relu => relu_mlp(x, w, &self.skips),
+            Activation::Softplus { .. } => self.forward_var(w, x),
+        }
+    }
+
     /// The weights `w0, b0, w1, b1, ...` as the fused ReLU passes of `nsr_autodiff::fused` take them.
     pub fn relu_mlp<'a>(&'a self, weights: impl IntoIterator<Item = &'a Array2<f32>>) -> ReluMlp<'a> {
         let weights: Vec<&Array2<f32>> = weights.into_iter().collect();
@@ -244,6 +256,49 @@ mod tests {
         assert!(params.get("layers.3.bias").unwrap().value().iter().all(|&b| b == -0.5));
         let bad = m.add_params("x.", Init::Geometric { radius: 0.0 }, 3..5, &mut params, &mut Pcg64::seed_from_u64(1));
         assert!(bad.unwrap_err().to_string().contains("training.init.radius"));
+    }
+
+    /// `forward_fused` and `forward_var` on one network: the output and the gradients of `sum(c y)` with respect to
+    /// the input and every parameter, as plain arrays.
+    fn both<T: Real>(m: &Mlp, params: &ParamSet<f32>, x: &Array2<f32>, c: &Array2<f32>) -> [Vec<Array2<T>>; 2] {
+        let cast = |a: &Array2<f32>| a.mapv(|v| T::from_f64(f64::from(v)));
+        [true, false].map(|fused| {
+            let tape = Tape::<T>::new();
+            let w: Vec<Var<T>> = params.iter().map(|p| tape.var(cast(p.value()))).collect();
+            let xv = tape.var(cast(x));
+            let y = if fused { m.forward_fused(&w, &xv) } else { m.forward_var(&w, &xv) };
+            let loss = y.mul(&tape.constant(cast(c))).sum();
+            let wrt: Vec<&Var<T>> = std::iter::once(&xv).chain(&w).collect();
+            let grads = nsr_autodiff::grad(&[&loss], &wrt, false).unwrap();
+            std::iter::once(y.value().clone()).chain(grads.iter().map(|g| g.value().clone())).collect()
+        })
+    }
+
+    #[test]
+    fn fused_forward_is_forward_var() {
+        // The ReLU MLP op against the op-by-op network: both sum the same products (bitwise equal hidden layers,
+        // so equal ReLU masks) in different orders. Each entry is a sum of at most m = N + sum k ~ 330 terms,
+        // whose rounding errors stay below ~8 sqrt(m) u of the summed magnitudes (Higham and Mary's probabilistic
+        // bound, lambda = 8): 9e-6; norm-wise against the largest entry (terms of both signs) 1e-4 holds with
+        // margin (measured below 1e-6), while a misplaced skip or a dropped bias moves them by O(1). In f64 the
+        // op is the op-by-op network, so there they agree exactly. A softplus network takes forward_var itself.
+        let mut rng = Pcg64::seed_from_u64(9);
+        let m = mlp(vec![2]);
+        let mut params = ParamSet::new();
+        m.add_params("", Init::Default, 0..5, &mut params, &mut rng).unwrap();
+        let x = Array2::from_shape_simple_fn((300, 5), || rng.random_range(-1.0f32..1.0));
+        let c = Array2::from_shape_simple_fn((300, 2), || rng.random_range(-1.0f32..1.0));
+        let [fused, tape] = both::<f32>(&m, &params, &x, &c);
+        for (i, (a, b)) in fused.iter().zip(&tape).enumerate() {
+            let scale = b.iter().fold(0.0f32, |s, v| s.max(v.abs()));
+            let err = a.iter().zip(b).fold(0.0f32, |e, (p, q)| e.max((p - q).abs()));
+            assert!(scale > 0.0 && err <= 1e-4 * scale, "result {i}: fused vs tape {err} (scale {scale})");
+        }
+        let [fused, tape] = both::<f64>(&m, &params, &x, &c);
+        assert_eq!(fused, tape, "f64 takes the op-by-op network");
+        let soft = Mlp { activation: Activation::Softplus { beta: 10.0 }, ..m };
+        let [fused, tape] = both::<f32>(&soft, &params, &x, &c);
+        assert_eq!(fused, tape, "softplus takes forward_var");
     }
 
     #[test]
