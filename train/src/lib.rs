@@ -4,7 +4,7 @@
 //! summary); [`points`] is the point-cloud fit it runs. [`model`] holds the harmonic encoding, a generic
 //! [`model::Mlp`], the distance network and its frozen form as an [`nsr_sdf::Sdf`]; [`data`] reads point clouds
 //! (npz, ply, xyz) and posed images (NeRF-synthetic folders), validated; [`eval`] measures (Chamfer distance
-//! with an exact k-d tree, PSNR); [`checkpoint`] stores typed state (safetensors plus a JSON sidecar, written
+//! with an exact k-d tree, PSNR, SSIM); [`checkpoint`] stores typed state (safetensors plus a JSON sidecar, written
 //! atomically); [`config`] holds the sections every task shares.
 #![warn(missing_docs)]
 

@@ -1,10 +1,11 @@
-//! Chamfer distance: the bunny floor figure, and mesh Chamfer against a brute-force scan.
+//! Chamfer distance: the bunny floor figure, and mesh Chamfer against a brute-force scan; SSIM against
+//! scikit-image.
 mod common;
 
 use nsr_render::mesh::MarchingCubes;
 use nsr_sdf::{Aabb, Vec3, primitives::Sphere};
 use nsr_train::data::{LoadOptions, load_point_cloud};
-use nsr_train::eval::{ChamferOptions, EvalError, chamfer_mesh, chamfer_points};
+use nsr_train::eval::{ChamferOptions, EvalError, chamfer_mesh, chamfer_points, ssim};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
@@ -64,4 +65,62 @@ fn bad_inputs_are_errors() {
     ));
     let empty = nsr_render::mesh::Mesh::default();
     assert!(matches!(chamfer_mesh(&empty, &[Vec3::zeros()], &ChamferOptions::default()), Err(EvalError::Mesh(_))));
+}
+
+/// The integer hash of `train/tests/data/ssim_reference.py` (a 32-bit mix, wrapping like its `& MASK`).
+fn hash32(i: u64, j: u64, c: u64, seed: u64) -> u64 {
+    const MASK: u64 = 0xFFFF_FFFF;
+    let mut x = ((i * 73856093) ^ (j * 19349663) ^ (c * 83492791) ^ (seed * 2654435761)) & MASK;
+    x ^= x >> 13;
+    x = (x * 0x5BD1E995) & MASK;
+    x ^ (x >> 15)
+}
+
+/// A `w x h` RGB image, row-major and interleaved, of `f(i, j, c)`.
+fn image(w: usize, h: usize, f: impl Fn(u64, u64, u64) -> f32) -> Vec<f32> {
+    (0..h)
+        .flat_map(|j| (0..w).flat_map(move |i| (0..3).map(move |c| (i as u64, j as u64, c))))
+        .map(|(i, j, c)| f(i, j, c))
+        .collect()
+}
+
+fn noise(w: usize, h: usize, seed: u64) -> Vec<f32> {
+    image(w, h, |i, j, c| (hash32(i, j, c, seed) >> 24) as f32 / 256.0)
+}
+
+fn smooth(w: usize, h: usize) -> Vec<f32> {
+    image(w, h, |i, j, c| ((4 * i + 3 * j + 40 * c) % 256) as f32 / 256.0)
+}
+
+#[test]
+fn ssim_matches_skimage() {
+    // `~/torchenv/bin/python train/tests/data/ssim_reference.py` (scikit-image 0.26.0, float64) printed these, for
+    // the same images (every value a multiple of 1/2048, so exact in f32 and float64 alike).
+    let noisy = |w, h, seed| {
+        let (s, n) = (smooth(w, h), noise(w, h, seed));
+        s.iter().zip(n).map(|(s, n)| (s + (n - 0.5) / 8.0).clamp(0.0, 1.0)).collect::<Vec<f32>>()
+    };
+    let halves = |w: usize, h, shift| {
+        image(w, h, move |i, _, c| if i < (w / 2 + shift) as u64 { 0.25 } else { 0.75 - 0.125 * c as f32 })
+    };
+    let contrast: Vec<f32> = noise(17, 40, 4).iter().map(|v| 0.5 * v + 0.25).collect();
+    let cases = [
+        ("noise_vs_noise", noise(32, 24, 1), noise(32, 24, 2), 32, 24, -0.01909538772262555),
+        ("smooth_vs_noisy", smooth(32, 24), noisy(32, 24, 3), 32, 24, 0.6809939258182648),
+        ("contrast", contrast, noise(17, 40, 4), 17, 40, 0.800095675821939),
+        ("window_sized", noise(11, 11, 5), smooth(11, 11), 11, 11, 0.03207205683214694),
+        ("edge_shifted", halves(20, 20, 0), halves(20, 20, 1), 20, 20, 0.5339169160660404),
+    ];
+    let mut worst = 0.0f64;
+    for (name, a, b, w, h, expected) in cases {
+        let got = ssim(&a, &b, w, h).unwrap();
+        eprintln!("{name}: {got} (skimage {expected}, error {:.1e})", (got - expected).abs());
+        worst = worst.max((got - expected).abs());
+    }
+    // Both sides filter the same exact inputs in f64 and differ only in summation order (scipy's correlate1d over
+    // reflected borders against valid-region sums here): rounding of ~1e-16 per term, amplified at most by the
+    // variance's cancellation (mu^2 ~ 1 against variances down to ~1e-4) to ~1e-12. 1e-9 leaves room and still
+    // catches any wrong window, constant or covariance normalisation (those move SSIM by > 1e-3).
+    eprintln!("worst SSIM error against skimage: {worst:.1e}");
+    assert!(worst < 1e-9, "worst error {worst}");
 }

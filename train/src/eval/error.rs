@@ -22,6 +22,16 @@ pub enum EvalError {
         /// Where.
         index: usize,
     },
+    /// An image smaller than a metric's window.
+    #[error("ssim needs images of at least {window}x{window} pixels (its window), got {width}x{height}")]
+    TooSmall {
+        /// Its width.
+        width: usize,
+        /// Its height.
+        height: usize,
+        /// The window's side.
+        window: usize,
+    },
     /// Sampling the mesh failed (e.g. it has no area).
     #[error(transparent)]
     Mesh(#[from] nsr_render::mesh::MeshError),
