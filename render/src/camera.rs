@@ -98,6 +98,25 @@ impl Camera {
         Ok(Self { eye: c2w.fixed_view::<3, 1>(0, 3).into(), corner, du, dv, width, height })
     }
 
+    /// A NeRF-synthetic pose of this camera: `(c2w, camera_angle_x)` such that [`Camera::from_nerf`] of them at
+    /// this size gives the same rays (to f32 rounding), for writing posed datasets. The rotation's columns are the
+    /// camera's right (`du` scaled to unit length), up (`-dv`, the same scale) and backward (minus the direction
+    /// through the image centre) axes, the translation its eye, and `camera_angle_x = 2 atan(W |du| / 2)`.
+    /// For a [`Camera::look_at`] camera (square pixels, orthogonal axes) the rotation is orthonormal.
+    pub fn nerf_pose(&self) -> (Matrix4<f32>, f32) {
+        let focal = 1.0 / self.du.cast::<f64>().norm();
+        let (w, h) = (self.width as f32, self.height as f32);
+        let x = self.du * focal as f32;
+        let y = -self.dv * focal as f32;
+        let z = -(self.corner + self.du * (0.5 * w) + self.dv * (0.5 * h));
+        let mut c2w = Matrix4::identity();
+        for (c, axis) in [x, y, z, self.eye].iter().enumerate() {
+            c2w.fixed_view_mut::<3, 1>(0, c).copy_from(axis);
+        }
+        let angle = 2.0 * (0.5 * self.width as f64 / focal).atan();
+        (c2w, angle as f32)
+    }
+
     /// The same camera for another image size, keeping the field of view (used to resample datasets).
     pub fn resized(&self, width: usize, height: usize) -> Result<Self> {
         check_size(width, height)?;
@@ -200,6 +219,31 @@ mod tests {
             assert_relative_eq!(cam.ray(i, j).dir, expect, epsilon = 1e-6);
         }
         assert_eq!(cam.eye, Vec3::new(4.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn nerf_poses_give_back_the_same_rays() {
+        // A look-at camera (the render job's) and a NeRF camera, each written as a pose and read back.
+        let look = Camera::look_at(Vec3::new(1.0, -3.0, 2.5), Vec3::zeros(), Vec3::z(), 1.3, 40, 24).unwrap();
+        let c2w = Matrix4::new(
+            0.0, 0.0, 1.0, 4.0, //
+            1.0, 0.0, 0.0, 0.5, //
+            0.0, 1.0, 0.0, -1.0, //
+            0.0, 0.0, 0.0, 1.0,
+        );
+        let nerf = Camera::from_nerf(&c2w, 0.69, 17, 31).unwrap();
+        for cam in [look, nerf] {
+            let (pose, angle) = cam.nerf_pose();
+            let back = Camera::from_nerf(&pose, angle, cam.width, cam.height).unwrap();
+            assert_eq!(back.eye, cam.eye);
+            for (i, j) in [(0, 0), (cam.width - 1, cam.height - 1), (cam.width / 2, 3), (5, cam.height / 2)] {
+                // f32 rounding of the focal through tan(atan(.)) and of the corner's sum: a few ulps of 1.
+                assert_relative_eq!(back.ray(i, j).dir, cam.ray(i, j).dir, epsilon = 1e-6);
+            }
+            let r = pose.fixed_view::<3, 3>(0, 0).into_owned();
+            assert_relative_eq!(r.transpose() * r, Matrix3::identity(), epsilon = 1e-6);
+        }
+        assert_relative_eq!(nerf.nerf_pose().1, 0.69, epsilon = 1e-6);
     }
 
     #[test]
