@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix4, Rotation3, Translation3, Vector3};
 use nsr_render::Camera;
-use nsr_train::data::posed::{PosedDataset, PosedOptions};
+use nsr_train::data::posed::{PosedDataset, PosedOptions, load_cameras};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
@@ -65,6 +65,37 @@ fn at_size(w: usize, h: usize) -> PosedOptions {
 /// A colourful opaque test pattern, different per view.
 fn pattern(k: usize, x: u32, y: u32) -> [u8; 4] {
     [(x * 30 + k as u32) as u8, (y * 40) as u8, ((x + y) * 10) as u8, 255]
+}
+
+#[test]
+fn poses_alone_give_the_datasets_cameras() {
+    let (tmp, json) = dataset(3, 8, 6, pattern);
+    let data = load(tmp.path(), at_size(5, 4));
+    let cameras = load_cameras(&json, [5, 4]).unwrap();
+    assert_eq!(cameras.len(), 3);
+    for view in data.train_views() {
+        assert_eq!(&cameras[view.file_index()], view.camera());
+    }
+    // Rendering needs no image: without `file_path` and with the images gone the poses still load.
+    let frames: Vec<_> = (0..2).map(|k| serde_json::json!({ "transform_matrix": orbit_pose(k) })).collect();
+    std::fs::write(&json, serde_json::json!({ "camera_angle_x": ANGLE, "frames": frames }).to_string()).unwrap();
+    std::fs::remove_dir_all(tmp.path().join("train")).unwrap();
+    assert_eq!(load_cameras(&json, [5, 4]).unwrap()[..], cameras[..2]);
+    // Bad poses and sizes are the loader's one-line errors, naming the file.
+    let j = json.display();
+    let e = load_cameras(&json, [0, 4]).unwrap_err().to_string();
+    assert_eq!(e, format!("{j}: option `image_size`: expected [width, height] of at least 1x1, got 0x4"));
+    let singular = serde_json::json!({ "camera_angle_x": ANGLE, "frames": [{ "transform_matrix": [[1,0,0,0],[2,0,0,0],[0,0,1,4],[0,0,0,1]] }] });
+    std::fs::write(&json, singular.to_string()).unwrap();
+    let e = load_cameras(&json, [5, 4]).unwrap_err().to_string();
+    assert_eq!(e, format!("{j}: frame 0: transform_matrix rotation part is not invertible (determinant 0)"));
+    let missing = tmp.path().join("transforms_val.json");
+    assert!(
+        load_cameras(&missing, [5, 4])
+            .unwrap_err()
+            .to_string()
+            .starts_with(&format!("{}: cannot read", missing.display()))
+    );
 }
 
 #[test]

@@ -7,7 +7,8 @@ use nsr_render::Camera;
 use rand::Rng;
 use rayon::prelude::*;
 
-use super::{PosedOptions, RayBatch, ViewSelection, images, transforms};
+use super::transforms::{self, FilePaths};
+use super::{PosedOptions, RayBatch, ViewSelection, images};
 use crate::data::{DataErrorKind, Result};
 
 /// One view: where it is in the file, its camera at the target size and its image.
@@ -77,7 +78,8 @@ impl PosedDataset {
         let json = dir.join(options.transforms_file());
         let at_json = |kind: DataErrorKind| kind.at(&json);
         options.check().map_err(at_json)?;
-        let transforms = transforms::parse(&std::fs::read(&json).map_err(|e| at_json(e.into()))?).map_err(at_json)?;
+        let bytes = std::fs::read(&json).map_err(|e| at_json(e.into()))?;
+        let transforms = transforms::parse(&bytes, FilePaths::Required).map_err(at_json)?;
         let frames = transforms.frames.len();
         let selection =
             ViewSelection::new(frames, options.holdout_every, options.num_views, options.seed).map_err(at_json)?;
@@ -111,13 +113,8 @@ impl PosedDataset {
         let mut used: Vec<usize> = selection.train.iter().chain(&selection.held_out).copied().collect();
         used.sort_unstable();
         let [width, height] = options.image_size;
-        let cameras = used
-            .iter()
-            .map(|&i| {
-                Camera::from_nerf(&transforms.frames[i].c2w, transforms.camera_angle_x, width, height)
-                    .map_err(|e| at_json(DataErrorKind::Frame { frame: i, problem: e.to_string() }))
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let cameras =
+            used.iter().map(|&i| transforms.camera(i, width, height).map_err(at_json)).collect::<Result<Vec<_>>>()?;
         let views = used
             .par_iter()
             .zip(cameras)

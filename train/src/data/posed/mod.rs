@@ -8,7 +8,8 @@
 //! gives each view the camera [`nsr_render::Camera::from_nerf`] makes at the target size, so the field of view
 //! stays that of the file. Views can be held out for evaluation (every K-th) and the training set cut to N views
 //! drawn with a seed, as the fewer-views studies do. [`PosedDataset::sample`] draws the rays of a step;
-//! [`PosedView::rays`] gives a whole view in pixel order for evaluation renders.
+//! [`PosedView::rays`] gives a whole view in pixel order for evaluation renders; [`load_cameras`] reads the poses
+//! alone, for rendering them.
 //!
 //! Every problem is a [`crate::data::DataError`] naming the JSON or image file in one line, and is found before
 //! any image is decoded where it can be; an image header claiming more than [`MAX_VIEW_PIXELS`] is refused
@@ -49,3 +50,4 @@ pub use batch::RayBatch;
 pub use dataset::{PosedDataset, PosedView};
 pub use options::{MAX_VIEW_PIXELS, PosedOptions};
 pub use selection::ViewSelection;
+pub use transforms::load_cameras;

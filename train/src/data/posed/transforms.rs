@@ -1,10 +1,14 @@
 //! The `transforms_<split>.json` of a NeRF-synthetic dataset: the horizontal field of view and, per frame, an image
 //! path and a camera-to-world pose, checked before any image is touched so a bad pose is reported against its frame.
 
+use std::path::Path;
+
 use nalgebra::{Matrix3, Matrix4};
+use nsr_render::Camera;
 use serde::Deserialize;
 
-use crate::data::DataErrorKind;
+use super::PosedOptions;
+use crate::data::{DataErrorKind, Result as DataResult};
 
 /// The parts of the file the loader uses, checked.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,7 +22,7 @@ pub(crate) struct Transforms {
 /// One frame: where its image is (relative to the dataset folder, maybe without extension) and its pose.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Frame {
-    /// `file_path` as written in the file.
+    /// `file_path` as written in the file (empty when absent and [`FilePaths::Optional`]).
     pub file_path: String,
     /// Camera-to-world, OpenGL convention (the camera looks along -z, y up, x right).
     pub c2w: Matrix4<f32>,
@@ -38,8 +42,37 @@ struct RawFrame {
     transform_matrix: Option<Vec<Vec<f64>>>,
 }
 
+/// Whether every frame must name its image: to load the images, or only the poses (to render them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum FilePaths {
+    /// A frame without `file_path` is an error.
+    Required,
+    /// A frame may omit it.
+    Optional,
+}
+
+impl Transforms {
+    /// The camera of frame `frame` for a `width x height` image ([`Camera::from_nerf`]).
+    pub(crate) fn camera(&self, frame: usize, width: usize, height: usize) -> Result<Camera, DataErrorKind> {
+        Camera::from_nerf(&self.frames[frame].c2w, self.camera_angle_x, width, height)
+            .map_err(|e| DataErrorKind::Frame { frame, problem: e.to_string() })
+    }
+}
+
+/// The camera of every frame of the transforms file `json` at `image_size`, in file order, reading no image (a
+/// frame's `file_path` may be absent): the poses [`super::PosedDataset::load`] would give its views. Errors name
+/// `json`, as the loader's do.
+pub fn load_cameras(json: &Path, image_size: [usize; 2]) -> DataResult<Vec<Camera>> {
+    let at_json = |kind: DataErrorKind| kind.at(json);
+    PosedOptions { image_size, ..PosedOptions::default() }.check().map_err(at_json)?;
+    let bytes = std::fs::read(json).map_err(|e| at_json(e.into()))?;
+    let transforms = parse(&bytes, FilePaths::Optional).map_err(at_json)?;
+    let [width, height] = image_size;
+    (0..transforms.frames.len()).map(|i| transforms.camera(i, width, height).map_err(at_json)).collect()
+}
+
 /// Parse and check the JSON text of a transforms file.
-pub(crate) fn parse(bytes: &[u8]) -> Result<Transforms, DataErrorKind> {
+pub(crate) fn parse(bytes: &[u8], file_paths: FilePaths) -> Result<Transforms, DataErrorKind> {
     let raw: RawFile = serde_json::from_slice(bytes).map_err(|e| DataErrorKind::Json(e.to_string()))?;
     let angle = raw.camera_angle_x.ok_or(DataErrorKind::MissingField("camera_angle_x"))?;
     // Checked as the f32 the camera will use: an f64 just below pi can round up to pi.
@@ -56,7 +89,11 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Transforms, DataErrorKind> {
         .enumerate()
         .map(|(frame, f)| {
             let problem = |problem: String| DataErrorKind::Frame { frame, problem };
-            let file_path = f.file_path.ok_or_else(|| problem("missing `file_path`".into()))?;
+            let file_path = match (f.file_path, file_paths) {
+                (Some(p), _) => p,
+                (None, FilePaths::Optional) => String::new(),
+                (None, FilePaths::Required) => return Err(problem("missing `file_path`".into())),
+            };
             let rows = f.transform_matrix.ok_or_else(|| problem("missing `transform_matrix`".into()))?;
             let c2w = pose(&rows).map_err(|p| problem(format!("transform_matrix {p}")))?;
             Ok(Frame { file_path, c2w })
@@ -109,7 +146,7 @@ mod tests {
             r#"{{"camera_angle_x": 0.5, "extra": 1, "frames": [{{"file_path": "./train/r_0", "rotation": 0.1,
                 "transform_matrix": [[0,0,1,4],[1,0,0,5],[0,1,0,6],[0,0,0,1]]}}, {{"file_path": "b", "transform_matrix": {POSE}}}]}}"#
         );
-        let t = parse(json.as_bytes()).unwrap();
+        let t = parse(json.as_bytes(), FilePaths::Required).unwrap();
         assert_eq!(t.camera_angle_x, 0.5);
         assert_eq!(t.frames.len(), 2);
         assert_eq!(t.frames[0].file_path, "./train/r_0");
@@ -123,6 +160,6 @@ mod tests {
         // A writer that rounded to five places: inside the 1e-4 tolerance.
         let json = br#"{"camera_angle_x": 0.7, "frames": [{"file_path": "a",
             "transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,4],[0.00005,0,0,0.99995]]}]}"#;
-        assert!(parse(json).is_ok());
+        assert!(parse(json, FilePaths::Required).is_ok());
     }
 }
