@@ -5,6 +5,7 @@ mod config;
 mod images_job;
 mod points_job;
 mod render_job;
+mod scene;
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
