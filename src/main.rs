@@ -2,6 +2,7 @@
 //! --config-name=NAME key=value ...` did, dispatching on the config's `type`.
 
 mod config;
+mod dataset_job;
 mod images_job;
 mod points_job;
 mod render_job;
@@ -9,7 +10,8 @@ mod scene;
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use serde_yaml_ng::Value;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Neural surface rendering: sphere tracing of analytic SDFs and neural SDFs fitted to point clouds, from YAML configs.
@@ -53,6 +55,33 @@ enum Command {
         #[arg(long)]
         ascii: bool,
     },
+    /// A NeRF-synthetic dataset (RGBA views, transforms_train.json, transforms_test.json) of an analytic
+    /// `type: render` config, lit by a fixed key light, for training on images of a known surface.
+    Dataset {
+        /// The scene config: `configs/NAME.yaml`, or the built-in config of that name.
+        #[arg(long)]
+        config_name: String,
+        /// Folder holding the configs.
+        #[arg(long, default_value_os_t = config::default_dir())]
+        config_dir: PathBuf,
+        /// The dataset folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Training views (a Fibonacci spiral over the upper hemisphere and a little below).
+        #[arg(long, default_value_t = 100)]
+        views: usize,
+        /// Test views (the same spiral, turned).
+        #[arg(long, default_value_t = 20)]
+        test_views: usize,
+        /// Image size `W H` (default: the config's data.image_size).
+        #[arg(long, num_args = 2, value_names = ["W", "H"])]
+        size: Option<Vec<usize>>,
+        /// Distance of the cameras from the origin.
+        #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+        radius: f32,
+        /// Hydra-style overrides of the scene config.
+        overrides: Vec<String>,
+    },
     /// Chamfer distance (SPEC section 4) between a checkpoint's mesh and a point file, printed and saved as JSON.
     Eval {
         /// Checkpoint directory (or its checkpoint.json).
@@ -94,20 +123,46 @@ fn run(cli: &Cli) -> Result<()> {
             };
             return points_job::eval(checkpoint, points, &options);
         }
+        Some(Command::Dataset { config_name, config_dir, out, views, test_views, size, radius, overrides }) => {
+            let (tree, source) = render_config(config_dir, config_name, overrides, "nsr dataset")?;
+            let options = dataset_job::DatasetOptions {
+                out: out.clone(),
+                views: *views,
+                test_views: *test_views,
+                size: size.as_deref().map(|s| [s[0], s[1]]),
+                radius: *radius,
+            };
+            return dataset_job::run(config::parse(tree, &source)?, &options);
+        }
         None => {}
     }
     let tree = config::load(&cli.config_dir, &cli.config_name, &cli.overrides)?;
     let source = format!("config `{}`", cli.config_name);
-    let kind = match tree.get("type") {
-        Some(serde_yaml_ng::Value::String(s)) => s.clone(),
-        Some(_) => bail!("{source}: key `type`: expected a string such as render"),
-        None => bail!("{source}: missing key `type` (expected render, train_points or train_images)"),
-    };
-    match kind.as_str() {
+    match job_type(&tree, &source)?.as_str() {
         "render" => render_job::run(config::parse(tree, &source)?, &cli.out),
         "train_points" => points_job::run(config::parse(tree, &source)?, &cli.out),
         "train_images" => images_job::run(config::parse(tree, &source)?, &cli.out),
         other => bail!("{source}: key `type`: unknown job `{other}`, expected render, train_points or train_images"),
+    }
+}
+
+/// Loads config `name` with `overrides` for `command`, which needs a `type: render` scene: its tree and how
+/// errors name it.
+fn render_config(dir: &Path, name: &str, overrides: &[String], command: &str) -> Result<(Value, String)> {
+    let tree = config::load(dir, name, overrides)?;
+    let source = format!("config `{name}`");
+    match job_type(&tree, &source)?.as_str() {
+        "render" => Ok((tree, source)),
+        other => bail!("{source}: key `type`: {command} needs an analytic scene (type: render), got {other}"),
+    }
+}
+
+/// The config's `type`.
+fn job_type(tree: &Value, source: &str) -> Result<String> {
+    match tree.get("type") {
+        Some(Value::String(s)) => Ok(s.clone()),
+        Some(_) => bail!("{source}: key `type`: expected a string such as render"),
+        None => bail!("{source}: missing key `type` (expected render, train_points or train_images)"),
     }
 }
 
