@@ -9,6 +9,7 @@ mod saved;
 mod selection;
 mod step;
 mod task;
+pub mod views;
 
 pub use config::{ImagesConfig, ImagesData, RadianceSection};
 pub use field::{EmptySpace, FrozenField, TapeField};
