@@ -1,5 +1,5 @@
 //! Accuracy metrics: Chamfer distance between meshes and point clouds (SPEC section 4) over an
-//! exact k-d tree, and PSNR and SSIM of rendered images.
+//! exact k-d tree, reference points on analytic surfaces for it, and PSNR and SSIM of rendered images.
 //!
 //! ```
 //! use nsr_train::eval::chamfer_points;
@@ -16,9 +16,11 @@ mod error;
 mod kdtree;
 mod psnr;
 mod ssim;
+mod surface;
 
 pub use chamfer::{Chamfer, ChamferOptions, chamfer_mesh, chamfer_points, mean_nearest_distance};
 pub use error::{EvalError, Result};
 pub use kdtree::KdTree;
 pub use psnr::{MSE_FLOOR, mean_psnr, psnr};
 pub use ssim::{SSIM_WINDOW, ssim};
+pub use surface::ReferenceSurface;
