@@ -94,6 +94,26 @@ pub fn parse<T: DeserializeOwned>(tree: Value, source: &str) -> Result<T> {
     })
 }
 
+/// Loads config `name` with `overrides` for `command`, which needs a `type: render` scene: its tree and how
+/// errors name it.
+pub fn load_render(dir: &Path, name: &str, overrides: &[String], command: &str) -> Result<(Value, String)> {
+    let tree = load(dir, name, overrides)?;
+    let source = format!("config `{name}`");
+    match job_type(&tree, &source)?.as_str() {
+        "render" => Ok((tree, source)),
+        other => bail!("{source}: key `type`: {command} needs an analytic scene (type: render), got {other}"),
+    }
+}
+
+/// The config's `type`.
+pub fn job_type(tree: &Value, source: &str) -> Result<String> {
+    match tree.get("type") {
+        Some(Value::String(s)) => Ok(s.clone()),
+        Some(_) => bail!("{source}: key `type`: expected a string such as render"),
+        None => bail!("{source}: missing key `type` (expected render, train_points or train_images)"),
+    }
+}
+
 /// Where configs are looked up when `--config-dir` is not given.
 pub fn default_dir() -> PathBuf {
     PathBuf::from("configs")

@@ -3,15 +3,16 @@
 
 mod config;
 mod dataset_job;
+mod eval_job;
 mod images_job;
 mod points_job;
 mod render_job;
 mod scene;
+mod trained;
 
 use anyhow::{Result, bail};
-use clap::{Args, Parser, Subcommand};
-use serde_yaml_ng::Value;
-use std::path::{Path, PathBuf};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Neural surface rendering: sphere tracing of analytic SDFs and neural SDFs fitted to point clouds, from YAML configs.
@@ -102,50 +103,7 @@ enum Command {
     /// points checkpoint's mesh to a point file; with --transforms, PSNR and SSIM of an image-training
     /// checkpoint's renders against posed images; with --scene, the Chamfer distance of its surface to an analytic
     /// scene's.
-    Eval(EvalArgs),
-}
-
-/// `nsr eval`: exactly one of `--points`, `--transforms`, `--scene`.
-#[derive(Args, Debug)]
-struct EvalArgs {
-    /// Checkpoint directory (or its checkpoint.json).
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Reference points (.npz, .npy, .ply, .xyz), for a points checkpoint.
-    #[arg(long)]
-    points: Option<PathBuf>,
-    /// Posed images (a NeRF-synthetic transforms_<split>.json), for an image-training checkpoint.
-    #[arg(long)]
-    transforms: Option<PathBuf>,
-    /// An analytic render config (as for nsr dataset), for an image-training checkpoint with a surface.
-    #[arg(long)]
-    scene: Option<String>,
-    /// Folder holding the configs (with --scene).
-    #[arg(long, default_value_os_t = config::default_dir())]
-    config_dir: PathBuf,
-    /// Array name in an .npz (with --points).
-    #[arg(long, default_value = "verts")]
-    key: String,
-    /// First reference point used (1 with --every 2 gives the held-out `verts[1::2]`).
-    #[arg(long, default_value_t = 0)]
-    start: usize,
-    /// Use every this many reference points.
-    #[arg(long, default_value_t = 1)]
-    every: usize,
-    /// Marching-cubes resolution of the checkpoint's mesh (SPEC W3: 128).
-    #[arg(long, default_value_t = 128)]
-    resolution: usize,
-    /// Marching-cubes resolution of the analytic surface the reference points are drawn from (with --scene).
-    #[arg(long, default_value_t = 256)]
-    scene_resolution: usize,
-    /// Render size `W H` (with --transforms; default: the checkpoint's data.image_size).
-    #[arg(long, num_args = 2, value_names = ["W", "H"])]
-    size: Option<Vec<usize>>,
-    /// Where the JSON goes.
-    #[arg(long, default_value = "eval.json")]
-    json: PathBuf,
-    /// Hydra-style overrides of the --scene config (as given to nsr dataset).
-    overrides: Vec<String>,
+    Eval(eval_job::EvalArgs),
 }
 
 fn run(cli: &Cli) -> Result<()> {
@@ -153,13 +111,13 @@ fn run(cli: &Cli) -> Result<()> {
         Some(Command::Mesh { checkpoint, resolution, out, bounds, ascii }) => {
             return points_job::mesh(checkpoint, *resolution, bounds.as_deref(), out, *ascii);
         }
-        Some(Command::Eval(args)) => return eval(args),
+        Some(Command::Eval(args)) => return eval_job::run(args),
         Some(Command::Render { checkpoint, transforms, out, size }) => {
-            checked_images(checkpoint, "nsr render")?;
+            trained::require_images(checkpoint, "nsr render")?;
             return images_job::render(checkpoint, transforms, out, size_flag(size)?);
         }
         Some(Command::Dataset { config_name, config_dir, out, views, test_views, size, radius, overrides }) => {
-            let (tree, source) = render_config(config_dir, config_name, overrides, "nsr dataset")?;
+            let (tree, source) = config::load_render(config_dir, config_name, overrides, "nsr dataset")?;
             let options = dataset_job::DatasetOptions {
                 out: out.clone(),
                 views: *views,
@@ -173,7 +131,7 @@ fn run(cli: &Cli) -> Result<()> {
     }
     let tree = config::load(&cli.config_dir, &cli.config_name, &cli.overrides)?;
     let source = format!("config `{}`", cli.config_name);
-    match job_type(&tree, &source)?.as_str() {
+    match config::job_type(&tree, &source)?.as_str() {
         "render" => render_job::run(config::parse(tree, &source)?, &cli.out),
         "train_points" => points_job::run(config::parse(tree, &source)?, &cli.out),
         "train_images" => images_job::run(config::parse(tree, &source)?, &cli.out),
@@ -181,119 +139,12 @@ fn run(cli: &Cli) -> Result<()> {
     }
 }
 
-/// `nsr eval`, dispatched on the reference given and the checkpoint's task.
-fn eval(a: &EvalArgs) -> Result<()> {
-    let given: Vec<&str> =
-        [(a.points.is_some(), "--points"), (a.transforms.is_some(), "--transforms"), (a.scene.is_some(), "--scene")]
-            .into_iter()
-            .filter_map(|(on, flag)| on.then_some(flag))
-            .collect();
-    if given.len() != 1 {
-        bail!(
-            "nsr eval: expected exactly one of --points (a points checkpoint's Chamfer distance), --transforms (an \
-             image checkpoint's PSNR and SSIM) or --scene (its Chamfer distance to an analytic scene), got {}",
-            if given.is_empty() { "none".to_string() } else { given.join(" and ") }
-        );
-    }
-    if a.scene.is_none() && !a.overrides.is_empty() {
-        bail!("nsr eval: overrides ({}) apply to a --scene config only", a.overrides.join(" "));
-    }
-    if a.transforms.is_none() && a.size.is_some() {
-        bail!("nsr eval: --size applies to --transforms only");
-    }
-    if let Some(points) = &a.points {
-        if trained(&a.checkpoint)? == Trained::Images {
-            bail!(
-                "{}: an image-training checkpoint (VolSDF, NeuS or NeRF), but --points measures a points checkpoint: \
-                 use --transforms or --scene",
-                a.checkpoint.display()
-            );
-        }
-        let options = points_job::EvalOptions {
-            key: a.key.clone(),
-            start: a.start,
-            every: a.every,
-            resolution: a.resolution,
-            json: a.json.clone(),
-        };
-        return points_job::eval(&a.checkpoint, points, &options);
-    }
-    if let Some(transforms) = &a.transforms {
-        checked_images(&a.checkpoint, "--transforms")?;
-        return images_job::eval_views(&a.checkpoint, transforms, size_flag(&a.size)?, &a.json);
-    }
-    let name = a.scene.as_deref().expect("one of the three is given");
-    checked_images(&a.checkpoint, "--scene")?;
-    let (tree, source) = render_config(&a.config_dir, name, &a.overrides, "--scene")?;
-    images_job::eval_scene(
-        &a.checkpoint,
-        (name, config::parse(tree, &source)?),
-        a.resolution,
-        a.scene_resolution,
-        &a.json,
-    )
-}
-
-/// What a checkpoint was trained on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Trained {
-    /// A network fitted to a point cloud (`type: train_points`).
-    Points,
-    /// Networks trained on posed images (`type: train_images`).
-    Images,
-}
-
-/// The task of the checkpoint at `path`, from the description its run saved.
-fn trained(path: &Path) -> Result<Trained> {
-    let task = nsr_train::checkpoint::load_checkpoint(path)?.task;
-    if task.get("images").is_some() {
-        Ok(Trained::Images)
-    } else if task.get("points").is_some() {
-        Ok(Trained::Points)
-    } else {
-        bail!("{}: neither a points nor an image-training checkpoint", path.display())
-    }
-}
-
-/// Refuses a checkpoint that is not an image-training one, for `what` (a command or flag) that needs one.
-fn checked_images(path: &Path, what: &str) -> Result<()> {
-    match trained(path)? {
-        Trained::Images => Ok(()),
-        Trained::Points => bail!(
-            "{}: a points checkpoint (a network fitted to a point cloud), but {what} needs an image-training \
-             checkpoint (VolSDF, NeuS or NeRF){}",
-            path.display(),
-            if what == "nsr render" { "" } else { ": use --points" }
-        ),
-    }
-}
-
 /// The `--size W H` flag, checked.
-fn size_flag(size: &Option<Vec<usize>>) -> Result<Option<[usize; 2]>> {
+pub fn size_flag(size: &Option<Vec<usize>>) -> Result<Option<[usize; 2]>> {
     match size.as_deref() {
         None => Ok(None),
         Some(&[w, h]) if w > 0 && h > 0 => Ok(Some([w, h])),
         Some(s) => bail!("--size: expected a width and a height > 0, got {s:?}"),
-    }
-}
-
-/// Loads config `name` with `overrides` for `command`, which needs a `type: render` scene: its tree and how
-/// errors name it.
-fn render_config(dir: &Path, name: &str, overrides: &[String], command: &str) -> Result<(Value, String)> {
-    let tree = config::load(dir, name, overrides)?;
-    let source = format!("config `{name}`");
-    match job_type(&tree, &source)?.as_str() {
-        "render" => Ok((tree, source)),
-        other => bail!("{source}: key `type`: {command} needs an analytic scene (type: render), got {other}"),
-    }
-}
-
-/// The config's `type`.
-fn job_type(tree: &Value, source: &str) -> Result<String> {
-    match tree.get("type") {
-        Some(Value::String(s)) => Ok(s.clone()),
-        Some(_) => bail!("{source}: key `type`: expected a string such as render"),
-        None => bail!("{source}: missing key `type` (expected render, train_points or train_images)"),
     }
 }
 
