@@ -96,7 +96,8 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let (tree, source) = config::load_render(&a.config_dir, name, &a.overrides, "--scene")?;
     images_job::eval_scene(
         &a.checkpoint,
-        (name, config::parse(tree, &source)?),
+        name,
+        config::parse(tree, &source)?,
         a.resolution,
         a.scene_resolution,
         &a.json,

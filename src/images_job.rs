@@ -118,18 +118,18 @@ fn split_of(transforms: &Path) -> Result<(&Path, String)> {
 const CHAMFER_SAMPLES: usize = 10_000;
 
 /// `nsr eval --scene`: the Chamfer distance (SPEC section 4) between the checkpoint's surface (marching cubes at
-/// `resolution` over the run's scene box, 10,000 area-weighted samples) and the analytic surface of `scene`
+/// `resolution` over the run's scene box, 10,000 area-weighted samples) and the analytic surface of config `name`
 /// (10,000 points on it, [`ReferenceSurface`] meshed at `scene_resolution`), beside the floor (the Chamfer distance
 /// of two independent samplings of the analytic surface: what a perfect reconstruction scores) and the scene's
 /// size (its bounding-box diagonal), printed and written to `json`.
 pub fn eval_scene(
     checkpoint: &Path,
-    scene: (&str, RenderConfig),
+    name: &str,
+    cfg: RenderConfig,
     resolution: usize,
     scene_resolution: usize,
     json: &Path,
 ) -> Result<()> {
-    let (name, cfg) = scene;
     let (net, saved) = load_networks(checkpoint)?;
     if !saved.images.has_surface() {
         bail!("{}: a NeRF checkpoint (a raw density) has no surface to compare with --scene", checkpoint.display());
