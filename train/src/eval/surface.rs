@@ -17,7 +17,7 @@ const PROJECTION_STEPS: usize = 2;
 /// ([`Mesh::sample_surface`]): that covers the surface evenly whatever its shape, which projecting random points
 /// from the volume would not (they would crowd where the surface is convex towards them). Its triangles are chords,
 /// off the surface by up to about `h^2 kappa / 8` for grid spacing `h` and curvature `kappa`, so each sample is then
-/// projected onto the surface with the field's distance and normal ([`PROJECTION_STEPS`]), which removes that error
+/// projected onto the surface with the field's distance and normal (two Newton steps), which removes that error
 /// for exact distances. The area density keeps the mesh's, whose error is of the same small order.
 pub struct ReferenceSurface<'a, S: Sdf + ?Sized> {
     sdf: &'a S,
