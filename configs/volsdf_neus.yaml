@@ -29,7 +29,8 @@ sampler:
   n_importance: 0
   # The toolkit's step: only samples whose density matters go on the tape (false: all 128, as the course).
   skip_empty: true
-  skip_below: 1.0e-4
+  skip_below: 1.0e-3
+  skip_behind: 1.0e-3
   occupancy_interval: 16
 
 training:

@@ -284,9 +284,14 @@ pub struct SamplerSection {
     /// `false` puts every sample on the tape, as the course does.
     #[serde(default = "yes")]
     pub skip_empty: bool,
-    /// With `skip_empty`, samples whose optical depth is below this get no gradient.
-    #[serde(default = "default_skip_below")]
+    /// With `skip_empty`, samples whose optical depth is below this get no gradient (their colour is left out;
+    /// they still attenuate the light behind them).
+    #[serde(default = "default_skip")]
     pub skip_below: f32,
+    /// With `skip_empty`, samples behind the point where a ray's transmittance falls below this get no gradient
+    /// either (at most this much of the ray's colour is left out).
+    #[serde(default = "default_skip")]
+    pub skip_behind: f32,
     /// With `skip_empty`, training steps between rebuilds of the occupancy grid from the current SDF.
     #[serde(default = "default_occupancy_interval")]
     pub occupancy_interval: usize,
@@ -295,8 +300,8 @@ pub struct SamplerSection {
 fn yes() -> bool {
     true
 }
-fn default_skip_below() -> f32 {
-    1e-4
+fn default_skip() -> f32 {
+    1e-3
 }
 fn default_occupancy_interval() -> usize {
     16
@@ -309,6 +314,12 @@ impl SamplerSection {
             return Err(Error::Setting {
                 key: "sampler.skip_below",
                 expected: format!("an optical depth in [0, 1), got {}", self.skip_below),
+            });
+        }
+        if !(self.skip_behind.is_finite() && (0.0..1.0).contains(&self.skip_behind)) {
+            return Err(Error::Setting {
+                key: "sampler.skip_behind",
+                expected: format!("a transmittance in [0, 1), got {}", self.skip_behind),
             });
         }
         if self.occupancy_interval == 0 {
@@ -407,7 +418,8 @@ mod tests {
             max_depth: 6.0,
             n_importance: 0,
             skip_empty: true,
-            skip_below: 1e-4,
+            skip_below: 1e-3,
+            skip_behind: 1e-3,
             occupancy_interval: 16,
         };
         assert_eq!(r.settings(&sampler).unwrap(), VolumeSettings::default());

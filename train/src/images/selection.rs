@@ -4,12 +4,14 @@
 //! The coarse pass asks the trunk's distance network (fused inference path) for the geometry at every sample that
 //! the occupancy grid does not prove far outside the surface (those get the grid's bound), and turns it into
 //! optical depth with the run's density. A sample is **kept** when its optical depth is at least
-//! `sampler.skip_below` and the transmittance in front of it at least `renderer.termination_threshold`. The
-//! others are **passed**: their optical depth still attenuates the light behind them
-//! ([`nsr_render::volume::Passed`]), so the forward pass is the full composite up to the colour of passed
-//! samples, whose weights are at most `skip_below` each (or lie behind the termination threshold). What the
-//! gradient loses is `d tau / d geometry` at passed samples, which for VolSDF and NeuS is at most `tau / beta`
-//! (`s tau`), so small where `tau` is.
+//! `sampler.skip_below` and the transmittance in front of it at least `sampler.skip_behind`. The others are
+//! **passed**: their optical depth still attenuates the light behind them ([`nsr_render::volume::Passed`]), so
+//! the forward pass is the full composite up to the colour of passed samples, whose weights are at most
+//! `skip_below` each, or all together at most `skip_behind` behind the cut. What the gradient loses is
+//! `d tau / d geometry` at passed samples, which for VolSDF and NeuS is at most `tau / beta` (`s tau`), so small
+//! where `tau` is. With VolSDF's course values (alpha 10, beta 0.05, 128 samples in [2, 6]) the defaults (1e-3
+//! both) leave out about 0.1% of a ray's colour in front of its surface and 0.1% behind, and keep about 8
+//! samples in front of a surface and 22 behind it.
 
 use super::field::EmptySpace;
 use nsr_autodiff::Tape;
@@ -17,6 +19,9 @@ use nsr_autodiff::ndarray::Array2;
 use nsr_render::Ray;
 use nsr_render::volume::{Density, DensityKind, RaySamples};
 use nsr_sdf::{Points, Sdf, Vec3};
+
+/// Samples per ray the coarse pass evaluates at a time (rays that became opaque stop between groups).
+pub const COARSE_GROUP: usize = 16;
 
 /// The samples of a batch to evaluate on the tape, laid out `R x K` (`K` the most any ray keeps).
 pub struct Selection {
@@ -35,7 +40,9 @@ pub struct Selection {
 impl Selection {
     /// Selects the samples of `rays` at `samples` whose optical depth under `density` (geometry from `sdf`, or
     /// the grid's bound in the empty space `empty`) is at least `min_tau` and which lie in front of
-    /// transmittance `termination`.
+    /// transmittance `termination`. The rays are marched in groups of [`COARSE_GROUP`] samples and a ray whose
+    /// transmittance has fallen below `termination` is not evaluated further: the samples behind get no optical
+    /// depth (they would add at most `termination` of weight and change the background's by as little).
     pub fn coarse<S: Sdf>(
         sdf: &S,
         empty: Option<&EmptySpace>,
@@ -46,33 +53,52 @@ impl Selection {
         termination: f32,
     ) -> Self {
         let (r, s) = samples.t.dim();
-        let mut geometry = vec![0.0f32; r * s];
-        let (mut x, mut y, mut z, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (k, g) in geometry.iter_mut().enumerate() {
-            let ray = &rays[k / s];
-            let p: Vec3 = ray.origin + ray.dir * samples.t[[k / s, k % s]];
-            match empty.and_then(|e| e.bound(p)) {
-                Some(b) => *g = b,
-                None => {
-                    live.push(k);
-                    x.push(p.x);
-                    y.push(p.y);
-                    z.push(p.z);
+        let mut tau = Array2::zeros((r, s));
+        let mut depth = vec![0.0f32; r];
+        let mut alive: Vec<usize> = (0..r).collect();
+        let tape = Tape::<f32>::new();
+        for g0 in (0..s).step_by(COARSE_GROUP) {
+            if alive.is_empty() {
+                break;
+            }
+            let k = COARSE_GROUP.min(s - g0);
+            let mut geometry = vec![0.0f32; alive.len() * k];
+            let (mut x, mut y, mut z, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            for (a, &ray) in alive.iter().enumerate() {
+                let (o, d) = (rays[ray].origin, rays[ray].dir);
+                for i in 0..k {
+                    let p: Vec3 = o + d * samples.t[[ray, g0 + i]];
+                    match empty.and_then(|e| e.bound(p)) {
+                        Some(b) => geometry[a * k + i] = b,
+                        None => {
+                            live.push(a * k + i);
+                            x.push(p.x);
+                            y.push(p.y);
+                            z.push(p.z);
+                        }
+                    }
                 }
             }
+            let mut d = vec![0.0; live.len()];
+            if !live.is_empty() {
+                sdf.distance_batch(Points::new(&x, &y, &z), &mut d);
+            }
+            for (&j, &v) in live.iter().zip(&d) {
+                geometry[j] = v;
+            }
+            let delta = Array2::from_shape_fn((alive.len(), k), |(a, i)| samples.delta[[alive[a], g0 + i]]);
+            let group = tape.no_grad(|| {
+                let g = tape.constant(Array2::from_shape_vec((alive.len(), k), geometry).expect("n x k"));
+                density.optical_depth(&g, &tape.constant(delta)).value().clone()
+            });
+            for (a, &ray) in alive.iter().enumerate() {
+                for i in 0..k {
+                    tau[[ray, g0 + i]] = group[[a, i]];
+                    depth[ray] += group[[a, i]];
+                }
+            }
+            alive.retain(|&ray| (-depth[ray]).exp() >= termination);
         }
-        let mut d = vec![0.0; live.len()];
-        if !live.is_empty() {
-            sdf.distance_batch(Points::new(&x, &y, &z), &mut d);
-        }
-        for (&k, &v) in live.iter().zip(&d) {
-            geometry[k] = v;
-        }
-        let tape = Tape::<f32>::new();
-        let tau = tape.no_grad(|| {
-            let g = tape.constant(Array2::from_shape_vec((r, s), geometry).expect("R x S"));
-            density.optical_depth(&g, &tape.constant(samples.delta.clone())).value().clone()
-        });
         Self::from_tau(&tau, min_tau, termination)
     }
 
@@ -117,6 +143,25 @@ impl Selection {
 mod tests {
     use super::*;
     use nsr_autodiff::ndarray::array;
+    use nsr_render::volume::Stratified;
+    use nsr_sdf::primitives::Sphere;
+
+    #[test]
+    fn the_coarse_pass_keeps_the_band_and_stops_behind_opacity() {
+        // Rays from x = -4 along +x through the unit sphere (and one that misses it), VolSDF at the course's values.
+        let density = DensityKind::VolSdf { alpha: 10.0, beta: 0.05 };
+        let rays: Vec<Ray> =
+            [0.0f32, 0.5, 1.5].iter().map(|&y| Ray { origin: Vec3::new(-4.0, y, 0.0), dir: Vec3::x() }).collect();
+        let samples = Stratified { n: 128, near: 2.0, far: 6.0 }.centres(3);
+        let sel = Selection::coarse(&Sphere::new(Vec3::zeros(), 1.0), None, &density, &rays, &samples, 1e-3, 1e-3);
+        let count = |ray: usize| sel.kept.iter().filter(|&&k| k / 128 == ray).count();
+        // Kept: VolSDF's tau >= 1e-3 outside the surface, i.e. d <= beta ln(alpha delta / (2 1e-3)) = 0.25 (8 bins
+        // of 1/32), then inside until exp(-10 t) < 1e-3, t = 0.69 (22 bins): about 30; none for the miss.
+        assert!((26..=34).contains(&count(0)), "{} kept on the central ray", count(0));
+        assert!(count(1) > 0 && count(2) == 0, "{} / {}", count(1), count(2));
+        // Nothing is kept from the far side of the sphere (t > 4 + 0.7).
+        assert!(sel.kept.iter().all(|&k| k / 128 != 0 || samples.t[[0, k % 128]] < 4.8));
+    }
 
     #[test]
     fn keeps_what_matters_and_passes_the_rest() {

@@ -269,7 +269,6 @@ impl Task for ImagesTask {
         }
         self.empty_age += 1;
         let sdf = NeuralSdf::new(&self.net.distance_network(), self.scene);
-        let termination = self.settings.termination;
         let selection = Selection::coarse(
             &sdf,
             self.empty.as_ref(),
@@ -277,7 +276,7 @@ impl Task for ImagesTask {
             &batch.rays,
             &batch.samples,
             sampler.skip_below,
-            termination,
+            sampler.skip_behind,
         );
         tape_step(&mut self.net, &batch, Some(&selection), &density, &self.weights, bg, fused)
     }
