@@ -98,7 +98,33 @@ fn dataset_training_render_and_eval() {
     check_eval(&root, &volsdf, &data);
     check_scene(&root, &volsdf, &nerf);
     check_bad_files(&root, &volsdf, &data);
+    check_bad_training_input(&root, &data);
     std::fs::remove_dir_all(root).ok();
+}
+
+/// Every impossible training value, and a dataset that cannot be used, stops before any work with one line naming
+/// the key or file.
+fn check_bad_training_input(root: &Path, data: &Path) {
+    let data_dir = format!("data.data_dir={}", data.parent().unwrap().display());
+    let dataset = format!("data.dataset_path={}", data.file_name().unwrap().to_str().unwrap());
+    let out = root.join("bad");
+    let run = |config: &str, extra: &[&str], needles: &[&str]| {
+        let mut args = vec!["--config-name", config, "--out", s(&out), &data_dir, &dataset];
+        args.extend(extra);
+        fails_with(&args, needles);
+    };
+    run("volsdf", &["renderer.beta=0"], &["renderer.beta", "> 0"]);
+    run("volsdf", &["renderer.alpha=-1"], &["renderer.alpha"]);
+    run("volsdf_neus", &["renderer.s_value=0"], &["renderer.s_value", "> 0"]);
+    run("volsdf", &["sampler.n_pts_per_ray=0"], &["sampler.n_pts_per_ray"]);
+    run("volsdf", &["sampler.min_depth=6.0"], &["sampler.max_depth", "min_depth"]);
+    run("volsdf", &["sampler.skip_below=2"], &["sampler.skip_below"]);
+    run("volsdf", &["implicit_function.type=nerf"], &["implicit_function.type", "neural_surface"]);
+    run("volsdf", &["data.num_views=100"], &["num_views", "100"]);
+    run("volsdf", &["data.holdout_every=1"], &["holdout_every"]);
+    run("volsdf", &["data.bounds=[[1,1,1],[0,0,0]]"], &["data.bounds"]);
+    run("volsdf", &["training.normal_weight=0.5"], &["training.normal_weight"]);
+    run("volsdf", &["data.dataset_path=no_such_folder"], &["no_such_folder", "transforms_train.json"]);
 }
 
 /// The folder is a NeRF-synthetic dataset of the torus: RGBA views whose alpha is the traced hit mask, and poses

@@ -81,3 +81,28 @@ fn a_selection_that_keeps_everything_is_the_plain_step() {
     assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
     assert_same_grads(&plain, &selected);
 }
+
+#[test]
+fn extreme_sharpness_gives_finite_losses_and_gradients() {
+    // beta 1e-5 (VolSDF) and s 1e5 (NeuS, both forms): the densities' stable forms keep every optical depth,
+    // weight, colour and gradient finite, on the plain and the selected path.
+    let b = batch();
+    for density in [
+        DensityKind::VolSdf { alpha: 1e5, beta: 1e-5 },
+        DensityKind::NeusNaive { s: 1e5 },
+        DensityKind::NeusUnbiased { s: 1e5 },
+    ] {
+        let (r, s) = b.samples.t.dim();
+        let all = Selection::from_tau(&Array2::from_elem((r, s), 1.0), 0.0, 0.0);
+        let selections: Vec<Option<&Selection>> =
+            if matches!(density, DensityKind::NeusUnbiased { .. }) { vec![None] } else { vec![None, Some(&all)] };
+        for sel in selections {
+            let mut net = network();
+            let l = tape_step(&mut net, &b, sel, &density, &WEIGHTS, [0.5; 3], true);
+            assert!(l.total.is_finite() && l.colour.is_finite(), "{density:?}: {l:?}");
+            for p in net.params.iter() {
+                assert!(p.grad().iter().all(|g| g.is_finite()), "{density:?}: gradient of {} not finite", p.name());
+            }
+        }
+    }
+}
