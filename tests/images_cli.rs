@@ -94,6 +94,21 @@ fn dataset_training_render_and_eval() {
             "implicit_function.n_hidden_neurons_dir=16",
         ],
     );
+    // Hierarchical sampling in training, on both step paths: the coarse pass's weights place 8 more samples a ray.
+    for skip in ["sampler.skip_empty=true", "sampler.skip_empty=false"] {
+        let out = root.join("importance");
+        let net = [
+            "training.init={type: geometric, radius: 1.0}",
+            "sampler.n_importance=8",
+            skip,
+            "implicit_function.n_layers_distance=2",
+            "implicit_function.n_hidden_neurons_distance=16",
+            "implicit_function.n_hidden_neurons_color=16",
+        ];
+        train("volsdf", &data, &out, &net);
+        let summary = json(&out.join("part_3_summary.json"));
+        assert!(summary["losses"]["total"].as_f64().unwrap().is_finite(), "{summary}");
+    }
     check_render(&root, &volsdf, &nerf, &data);
     check_eval(&root, &volsdf, &data);
     check_scene(&root, &volsdf, &nerf);

@@ -15,6 +15,6 @@ pub use config::{ImagesConfig, ImagesData, RadianceSection};
 pub use field::{EmptySpace, FrozenField, TapeField};
 pub use previews::{render_colour, render_geometry};
 pub use saved::{SavedImages, load_networks};
-pub use selection::Selection;
+pub use selection::{COARSE_GROUP, Selection, coarse_tau, weights};
 pub use step::{GeometryWeights, ImageBatch, ImageLosses, fused_geometry_applies, loss_var, pretrain_step, tape_step};
 pub use task::{ImagesEvaluation, ImagesOutcome, ImagesTask, Summary, train_images};

@@ -38,11 +38,8 @@ pub struct Selection {
 }
 
 impl Selection {
-    /// Selects the samples of `rays` at `samples` whose optical depth under `density` (geometry from `sdf`, or
-    /// the grid's bound in the empty space `empty`) is at least `min_tau` and which lie in front of
-    /// transmittance `termination`. The rays are marched in groups of [`COARSE_GROUP`] samples and a ray whose
-    /// transmittance has fallen below `termination` is not evaluated further: the samples behind get no optical
-    /// depth (they would add at most `termination` of weight and change the background's by as little).
+    /// Selects the samples of `rays` at `samples` whose optical depth ([`coarse_tau`]) is at least `min_tau`
+    /// and which lie in front of transmittance `termination`.
     pub fn coarse<S: Sdf>(
         sdf: &S,
         empty: Option<&EmptySpace>,
@@ -52,54 +49,7 @@ impl Selection {
         min_tau: f32,
         termination: f32,
     ) -> Self {
-        let (r, s) = samples.t.dim();
-        let mut tau = Array2::zeros((r, s));
-        let mut depth = vec![0.0f32; r];
-        let mut alive: Vec<usize> = (0..r).collect();
-        let tape = Tape::<f32>::new();
-        for g0 in (0..s).step_by(COARSE_GROUP) {
-            if alive.is_empty() {
-                break;
-            }
-            let k = COARSE_GROUP.min(s - g0);
-            let mut geometry = vec![0.0f32; alive.len() * k];
-            let (mut x, mut y, mut z, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            for (a, &ray) in alive.iter().enumerate() {
-                let (o, d) = (rays[ray].origin, rays[ray].dir);
-                for i in 0..k {
-                    let p: Vec3 = o + d * samples.t[[ray, g0 + i]];
-                    match empty.and_then(|e| e.bound(p)) {
-                        Some(b) => geometry[a * k + i] = b,
-                        None => {
-                            live.push(a * k + i);
-                            x.push(p.x);
-                            y.push(p.y);
-                            z.push(p.z);
-                        }
-                    }
-                }
-            }
-            let mut d = vec![0.0; live.len()];
-            if !live.is_empty() {
-                sdf.distance_batch(Points::new(&x, &y, &z), &mut d);
-            }
-            for (&j, &v) in live.iter().zip(&d) {
-                geometry[j] = v;
-            }
-            let delta = Array2::from_shape_fn((alive.len(), k), |(a, i)| samples.delta[[alive[a], g0 + i]]);
-            let group = tape.no_grad(|| {
-                let g = tape.constant(Array2::from_shape_vec((alive.len(), k), geometry).expect("n x k"));
-                density.optical_depth(&g, &tape.constant(delta)).value().clone()
-            });
-            for (a, &ray) in alive.iter().enumerate() {
-                for i in 0..k {
-                    tau[[ray, g0 + i]] = group[[a, i]];
-                    depth[ray] += group[[a, i]];
-                }
-            }
-            alive.retain(|&ray| (-depth[ray]).exp() >= termination);
-        }
-        Self::from_tau(&tau, min_tau, termination)
+        Self::from_tau(&coarse_tau(sdf, empty, density, rays, samples, termination), min_tau, termination)
     }
 
     /// The selection of `tau` (`R x S`): see the module docs.
@@ -137,6 +87,83 @@ impl Selection {
         slots.iter_mut().filter(|v| **v == usize::MAX).for_each(|v| *v = empty);
         Self { kept, slots, per_ray: k, before, total }
     }
+}
+
+/// The optical depth (`R x S`) of `rays` at `samples` under `density`, without a tape: the geometry from `sdf`, or
+/// the grid's bound in the empty space `empty`. The rays are marched in groups of [`COARSE_GROUP`] samples and a
+/// ray whose transmittance has fallen below `termination` is not evaluated further: the samples behind get no
+/// optical depth (they would add at most `termination` of weight and change the background's by as little).
+pub fn coarse_tau<S: Sdf>(
+    sdf: &S,
+    empty: Option<&EmptySpace>,
+    density: &DensityKind,
+    rays: &[Ray],
+    samples: &RaySamples,
+    termination: f32,
+) -> Array2<f32> {
+    let (r, s) = samples.t.dim();
+    let mut tau = Array2::zeros((r, s));
+    let mut depth = vec![0.0f32; r];
+    let mut alive: Vec<usize> = (0..r).collect();
+    let tape = Tape::<f32>::new();
+    for g0 in (0..s).step_by(COARSE_GROUP) {
+        if alive.is_empty() {
+            break;
+        }
+        let k = COARSE_GROUP.min(s - g0);
+        let mut geometry = vec![0.0f32; alive.len() * k];
+        let (mut x, mut y, mut z, mut live) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (a, &ray) in alive.iter().enumerate() {
+            let (o, d) = (rays[ray].origin, rays[ray].dir);
+            for i in 0..k {
+                let p: Vec3 = o + d * samples.t[[ray, g0 + i]];
+                match empty.and_then(|e| e.bound(p)) {
+                    Some(b) => geometry[a * k + i] = b,
+                    None => {
+                        live.push(a * k + i);
+                        x.push(p.x);
+                        y.push(p.y);
+                        z.push(p.z);
+                    }
+                }
+            }
+        }
+        let mut d = vec![0.0; live.len()];
+        if !live.is_empty() {
+            sdf.distance_batch(Points::new(&x, &y, &z), &mut d);
+        }
+        for (&j, &v) in live.iter().zip(&d) {
+            geometry[j] = v;
+        }
+        let delta = Array2::from_shape_fn((alive.len(), k), |(a, i)| samples.delta[[alive[a], g0 + i]]);
+        let group = tape.no_grad(|| {
+            let g = tape.constant(Array2::from_shape_vec((alive.len(), k), geometry).expect("n x k"));
+            density.optical_depth(&g, &tape.constant(delta)).value().clone()
+        });
+        for (a, &ray) in alive.iter().enumerate() {
+            for i in 0..k {
+                tau[[ray, g0 + i]] = group[[a, i]];
+                depth[ray] += group[[a, i]];
+            }
+        }
+        alive.retain(|&ray| (-depth[ray]).exp() >= termination);
+    }
+    tau
+}
+
+
+/// The compositing weights `T_i (1 - e^{-tau_i})` of optical depths `tau` (`R x S`), without a tape: what
+/// hierarchical sampling places its fine samples by.
+pub fn weights(tau: &Array2<f32>) -> Array2<f32> {
+    let mut w = Array2::zeros(tau.dim());
+    for (row, mut out) in tau.rows().into_iter().zip(w.rows_mut()) {
+        let mut depth = 0.0f32;
+        for (o, &v) in out.iter_mut().zip(row) {
+            *o = (-depth).exp() * -(-v).exp_m1();
+            depth += v;
+        }
+    }
+    w
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use super::config::ImagesConfig;
 use super::field::{EmptySpace, FrozenField};
 use super::previews::{render_colour, render_geometry};
 use super::saved::SavedImages;
-use super::selection::Selection;
+use super::selection::{Selection, coarse_tau, weights};
 use super::step::{GeometryWeights, ImageBatch, ImageLosses, fused_geometry_applies, pretrain_step, tape_step};
 use crate::data::posed::{PosedDataset, ViewSelection};
 use crate::driver::{LossTerms, RunFiles, Task, TaskSummary, train};
@@ -20,7 +20,7 @@ use nsr_render::accel::GridSettings;
 use nsr_render::config::Turntable;
 use nsr_render::mesh::{MarchingCubes, PlyFormat, save_ply};
 use nsr_render::volume::Density;
-use nsr_render::volume::{VolumeSettings, render_image};
+use nsr_render::volume::{VolumeSettings, importance, render_image};
 use nsr_sdf::{Aabb, Vec3};
 use rand::SeedableRng;
 use serde::Serialize;
@@ -256,29 +256,32 @@ impl Task for ImagesTask {
     fn step(&mut self, rng: &mut RunRng) -> ImageLosses {
         let n = self.cfg.training.batch_size;
         let random = if self.cfg.has_surface() { n } else { 0 };
-        let batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
+        let mut batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
         let (bg, density, fused) = (self.settings.background, self.settings.density, self.fused());
-        if !self.skipping() {
+        let (skipping, fine) = (self.skipping(), self.settings.n_importance);
+        if !skipping && fine == 0 {
             return tape_step(&mut self.net, &batch, None, &density, &self.weights, bg, fused);
         }
         let sampler = &self.cfg.sampler;
-        if self.empty.is_none() || self.empty_age >= sampler.occupancy_interval {
+        if skipping && (self.empty.is_none() || self.empty_age >= sampler.occupancy_interval) {
             let margin = self.empty_margin(sampler.skip_below);
             self.empty = Some(EmptySpace::build(&self.net, self.scene, training_grid(), margin));
             self.empty_age = 0;
         }
         self.empty_age += 1;
-        let sdf = NeuralSdf::new(&self.net.distance_network(), self.scene);
-        let selection = Selection::coarse(
-            &sdf,
-            self.empty.as_ref(),
-            &density,
-            &batch.rays,
-            &batch.samples,
-            sampler.skip_below,
-            sampler.skip_behind,
-        );
-        tape_step(&mut self.net, &batch, Some(&selection), &density, &self.weights, bg, fused)
+        // The trunk's geometry output without a tape: the coarse passes of importance sampling and selection.
+        let coarse = NeuralSdf::new(&self.net.distance_network(), self.scene);
+        let empty = self.empty.as_ref().filter(|_| skipping);
+        if fine > 0 {
+            let tau = coarse_tau(&coarse, empty, &density, &batch.rays, &batch.samples, self.settings.termination);
+            let (near, far) = (self.settings.min_depth, self.settings.max_depth);
+            batch.samples = importance(&batch.samples, &weights(&tau), fine, near, far, Some(rng));
+        }
+        let selection = skipping.then(|| {
+            let (rays, samples) = (&batch.rays, &batch.samples);
+            Selection::coarse(&coarse, empty, &density, rays, samples, sampler.skip_below, sampler.skip_behind)
+        });
+        tape_step(&mut self.net, &batch, selection.as_ref(), &density, &self.weights, bg, fused)
     }
 
     fn pretrain_step(&mut self, rng: &mut RunRng) -> f32 {
