@@ -22,6 +22,9 @@ renderer:
   white_background: false
   alpha: 10.0
   beta: 0.05
+  # Learn beta from this start, as VolSDF does (beta = |b| + beta_min); the course keeps it fixed.
+  learn_beta: false
+  beta_min: 1.0e-4
 
 sampler:
   type: stratified

@@ -231,6 +231,12 @@ pub struct VolumeRendererSection {
     /// NeuS's sharpness `s`.
     #[serde(default = "default_s")]
     pub s_value: f32,
+    /// VolSDF's beta is learned (from `beta`, as `|b| + beta_min` with `b` a parameter), as VolSDF itself does.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub learn_beta: bool,
+    /// The floor of a learned beta.
+    #[serde(default = "default_beta_min")]
+    pub beta_min: f32,
     /// A ray whose transmittance falls below this stops (images; training drops its samples' gradients).
     #[serde(default = "default_termination")]
     pub termination_threshold: f32,
@@ -247,6 +253,9 @@ fn default_beta() -> f32 {
 }
 fn default_s() -> f32 {
     50.0
+}
+fn default_beta_min() -> f32 {
+    1e-4
 }
 fn default_termination() -> f32 {
     VolumeSettings::default().termination
@@ -355,6 +364,20 @@ impl VolumeRendererSection {
                 key: "renderer.use_neus_naive",
                 expected: "either renderer.density or the course's use_neus_naive, not both".into(),
             });
+        }
+        if self.learn_beta {
+            if !matches!(self.density(), DensityKind::VolSdf { .. }) {
+                return Err(Error::Setting {
+                    key: "renderer.learn_beta",
+                    expected: "the volsdf density (beta is VolSDF's)".into(),
+                });
+            }
+            if !(self.beta_min.is_finite() && self.beta_min > 0.0 && self.beta_min < self.beta) {
+                return Err(Error::Setting {
+                    key: "renderer.beta_min",
+                    expected: format!("a number in (0, renderer.beta = {}), got {}", self.beta, self.beta_min),
+                });
+            }
         }
         let background = if self.white_background { [1.0; 3] } else { [0.0; 3] };
         let s = VolumeSettings {

@@ -92,7 +92,7 @@ fn w4(c: &mut Criterion) {
         if skip {
             let field = task.frozen();
             let view = &task.data().held_out_views()[0];
-            let settings = *task.settings();
+            let settings = task.settings();
             g.bench_function("render_view_128", |b| {
                 b.iter(|| black_box(render_image(&field, view.camera(), &settings)))
             });

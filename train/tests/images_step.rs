@@ -59,8 +59,8 @@ const WEIGHTS: GeometryWeights = GeometryWeights { inter: 0.1, eikonal: 0.02 };
 fn fused_geometry_terms_equal_the_tape() {
     let b = batch();
     let (mut tape, mut fused) = (network(), network());
-    let lt = tape_step(&mut tape, &b, None, &DENSITY, &WEIGHTS, [0.0; 3], false);
-    let lf = tape_step(&mut fused, &b, None, &DENSITY, &WEIGHTS, [0.0; 3], true);
+    let lt = tape_step(&mut tape, &b, None, &DENSITY.into(), &WEIGHTS, [0.0; 3], false);
+    let lf = tape_step(&mut fused, &b, None, &DENSITY.into(), &WEIGHTS, [0.0; 3], true);
     for (x, y) in [(lt.inter, lf.inter), (lt.eikonal, lf.eikonal), (lt.total, lf.total), (lt.colour, lf.colour)] {
         assert!((x - y).abs() <= 1e-5 * x.abs().max(1.0), "{lt:?} vs {lf:?}");
     }
@@ -71,13 +71,13 @@ fn fused_geometry_terms_equal_the_tape() {
 fn a_selection_that_keeps_everything_is_the_plain_step() {
     let b = batch();
     let (mut plain, mut selected) = (network(), network());
-    let lp = tape_step(&mut plain, &b, None, &DENSITY, &WEIGHTS, [0.2; 3], true);
+    let lp = tape_step(&mut plain, &b, None, &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
     // Threshold 0 keeps every sample with any optical depth, termination 0 every sample of every ray.
     let (r, s) = b.samples.t.dim();
     let tau = Array2::from_elem((r, s), 1.0);
     let all = Selection::from_tau(&tau, 0.0, 0.0);
     assert_eq!(all.kept.len(), r * s);
-    let ls = tape_step(&mut selected, &b, Some(&all), &DENSITY, &WEIGHTS, [0.2; 3], true);
+    let ls = tape_step(&mut selected, &b, Some(&all), &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
     assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
     assert_same_grads(&plain, &selected);
 }
@@ -98,11 +98,28 @@ fn extreme_sharpness_gives_finite_losses_and_gradients() {
             if matches!(density, DensityKind::NeusUnbiased { .. }) { vec![None] } else { vec![None, Some(&all)] };
         for sel in selections {
             let mut net = network();
-            let l = tape_step(&mut net, &b, sel, &density, &WEIGHTS, [0.5; 3], true);
+            let l = tape_step(&mut net, &b, sel, &density.into(), &WEIGHTS, [0.5; 3], true);
             assert!(l.total.is_finite() && l.colour.is_finite(), "{density:?}: {l:?}");
             for p in net.params.iter() {
                 assert!(p.grad().iter().all(|g| g.is_finite()), "{density:?}: gradient of {} not finite", p.name());
             }
         }
     }
+}
+
+#[test]
+fn a_learned_beta_gets_a_gradient_and_moves() {
+    // `renderer.learn_beta: true` puts beta among the parameters; a step's gradient reaches it, finite.
+    let b = batch();
+    let mut net = network();
+    let renderer: nsr_render::config::VolumeRendererSection = serde_json::from_value(serde_json::json!({
+        "type": "volume_sdf", "chunk_size": 1024, "alpha": 10.0, "beta": 0.1, "learn_beta": true,
+    }))
+    .unwrap();
+    let density = nsr_train::images::TrainedDensity::new(&renderer, DENSITY, &mut net.params).unwrap();
+    assert_eq!(density.beta(&net.params), Some(0.1));
+    tape_step(&mut net, &b, None, &density, &WEIGHTS, [0.0; 3], true);
+    let beta = net.params.get(nsr_train::images::BETA_PARAM).unwrap();
+    let g = beta.grad()[[0, 0]];
+    assert!(g.is_finite() && g != 0.0, "beta's gradient {g}");
 }

@@ -12,7 +12,7 @@
 use nsr_autodiff::ndarray::{Array2, array};
 use nsr_autodiff::{Real, Tape, Var, concat, grad, where_};
 use nsr_render::Ray;
-use nsr_render::volume::{DensityKind, Stratified};
+use nsr_render::volume::{Density, DensityKind, Positive, Stratified, VolSdf};
 use nsr_sdf::Vec3;
 use nsr_train::images::{self, GeometryWeights, ImageBatch, Selection};
 use nsr_train::model::{Activation, Init, NetworkConfig, RadianceConfig, RadianceNetwork};
@@ -433,22 +433,28 @@ fn points_loss_softplus_matches_finite_differences() {
 
 /// The shipped image-training loss (`nsr_train::images::loss_var`: the radiance networks rendered by
 /// `render::volume` with VolSDF's density and composited, the colour's MSE, and the inter and eikonal terms) at
-/// f64 `weights`, every sample on the tape or only those `selection` keeps.
+/// f64 `weights`, every sample on the tape or only those `selection` keeps. With `learned_beta` the last weight is
+/// VolSDF's beta parameter (`beta = |b| + 1e-4`), as `nsr_train::images::TrainedDensity` puts it on the tape.
 fn image_loss(
     net: &RadianceNetwork,
     weights: &[Array2<f64>],
     batch: &ImageBatch,
     selection: Option<&Selection>,
+    learned_beta: bool,
 ) -> (Tape<f64>, Vec<Var<f64>>, Var<f64>) {
     let tape = Tape::new();
     let vars: Vec<_> = weights.iter().map(|p| tape.var(p.clone())).collect();
-    let density = DensityKind::VolSdf { alpha: 5.0, beta: 0.2 };
+    let density: Box<dyn Density<f64>> = if learned_beta {
+        Box::new(VolSdf { alpha: 5.0, beta: Positive::abs_plus(&vars[vars.len() - 1], 1e-4) })
+    } else {
+        Box::new(DensityKind::VolSdf { alpha: 5.0, beta: 0.2 })
+    };
     let gw = GeometryWeights { inter: 0.1, eikonal: 0.02 };
-    let (loss, _) = images::loss_var(net, &vars, batch, selection, &density, &gw, [0.3, 0.2, 0.1], true);
+    let (loss, _) = images::loss_var(net, &vars, batch, selection, density.as_ref(), &gw, [0.3, 0.2, 0.1], true);
     (tape, vars, loss)
 }
 
-fn check_image_loss(selection: bool) {
+fn check_image_loss(selection: bool, learned_beta: bool) {
     let mut rng = Rng(21);
     // Small networks so that every weight's central difference stays cheap: trunk 2 x 8 with a 4-wide feature,
     // colour head 1 x 6 on the feature and the view direction's encoding, softplus (smooth, so no kink).
@@ -467,7 +473,10 @@ fn check_image_loss(selection: bool) {
     };
     let net =
         RadianceNetwork::new(cfg, Init::Geometric { radius: 0.6 }, &mut rand_pcg::Pcg64::seed_from_u64(5)).unwrap();
-    let weights: Vec<Array2<f64>> = net.params.iter().map(|p| p.value().mapv(f64::from)).collect();
+    let mut weights: Vec<Array2<f64>> = net.params.iter().map(|p| p.value().mapv(f64::from)).collect();
+    if learned_beta {
+        weights.push(Array2::from_elem((1, 1), 0.2 - 1e-4));
+    }
     let rays: Vec<Ray> = (0..3)
         .map(|k| {
             let o = Vec3::new(2.0, 0.3 * k as f32 - 0.3, 0.2);
@@ -484,7 +493,7 @@ fn check_image_loss(selection: bool) {
         let tau = Array2::from_shape_fn(batch.samples.t.dim(), |(r, i)| if (r + i) % 3 == 0 { 1e-5 } else { 0.5 });
         Selection::from_tau(&tau, 1e-3, 0.0)
     });
-    let (_tape, vars, loss) = image_loss(&net, &weights, &batch, chosen.as_ref());
+    let (_tape, vars, loss) = image_loss(&net, &weights, &batch, chosen.as_ref(), learned_beta);
     let refs: Vec<&Var<f64>> = vars.iter().collect();
     let grads: Vec<_> = grad(&[&loss], &refs, false).unwrap().iter().map(|g| g.value().clone()).collect();
     let h = 1e-6;
@@ -495,25 +504,30 @@ fn check_image_loss(selection: bool) {
             let (mut plus, mut minus) = (weights.clone(), weights.clone());
             plus[k][[r, c]] += h;
             minus[k][[r, c]] -= h;
-            let fd = (image_loss(&net, &plus, &batch, chosen.as_ref()).2.item()
-                - image_loss(&net, &minus, &batch, chosen.as_ref()).2.item())
+            let fd = (image_loss(&net, &plus, &batch, chosen.as_ref(), learned_beta).2.item()
+                - image_loss(&net, &minus, &batch, chosen.as_ref(), learned_beta).2.item())
                 / (2.0 * h);
             worst = worst.max(rel_err(g[[r, c]], fd));
         }
     }
+    let n: usize = weights.iter().map(|w| w.len()).sum();
     println!(
-        "image loss (selection: {selection}): f64 vs FD max rel err {worst:.2e} over {} weights",
-        net.params.numel()
+        "image loss (selection: {selection}, learned beta: {learned_beta}): f64 vs FD max rel err {worst:.2e} over {n} weights"
     );
     assert!(worst <= TOL, "image loss gradient max rel err {worst:e}");
 }
 
 #[test]
 fn image_loss_matches_finite_differences() {
-    check_image_loss(false);
+    check_image_loss(false, false);
 }
 
 #[test]
 fn image_loss_of_selected_samples_matches_finite_differences() {
-    check_image_loss(true);
+    check_image_loss(true, false);
+}
+
+#[test]
+fn image_loss_with_a_learned_beta_matches_finite_differences() {
+    check_image_loss(true, true);
 }

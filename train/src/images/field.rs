@@ -8,7 +8,7 @@ use nsr_autodiff::fused::{Dense, DenseStack};
 use nsr_autodiff::ndarray::{Array2, s};
 use nsr_autodiff::{Real, Tape, Var};
 use nsr_render::accel::{GridSettings, OccupancyGrid};
-use nsr_render::volume::{FieldOutput, FieldValues, RadianceField};
+use nsr_render::volume::{FieldOutput, FieldValues, RadianceField, VolumeSettings};
 use nsr_sdf::{Aabb, Vec3};
 
 /// The networks on a tape, with their parameters `w` (leaves of that tape, in the network's order).
@@ -58,6 +58,13 @@ impl EmptySpace {
     }
 }
 
+/// The SDF level beyond which a sample of `settings`' density adds less than `eps` optical depth (jittered samples
+/// are up to two bins apart, so the longest interval is two bins).
+pub fn empty_margin(settings: &VolumeSettings, eps: f32) -> f32 {
+    let length = 2.0 * settings.stratified().bin_width();
+    settings.density.margin(eps.max(f32::MIN_POSITIVE), length).unwrap_or(f32::INFINITY)
+}
+
 /// A copy of the networks' weights for rendering without a tape (thread-safe).
 pub struct FrozenField {
     layout: RadianceLayout,
@@ -95,6 +102,16 @@ impl FrozenField {
         };
         let stacks = plain.then(|| (stack(&weights[trunk]), stack(&weights[colour])));
         Self { layout: net.layout.clone(), weights, stacks, empty, bounds }
+    }
+
+    /// The networks frozen for images rendered with `settings`: for a surface, empty space (where the density adds
+    /// less than the renderer's termination threshold of optical depth per sample) answered by an occupancy grid.
+    pub fn for_images(net: &RadianceNetwork, scene: Aabb, settings: &VolumeSettings, surface: bool) -> Self {
+        let empty = surface.then(|| {
+            let margin = empty_margin(settings, settings.termination);
+            EmptySpace::build(net, scene, GridSettings::default(), margin)
+        });
+        Self::new(net, scene, empty)
     }
 
     /// Geometry and colour at `points` (all of them evaluated), as the renderer's [`FieldValues`].

@@ -3,6 +3,7 @@
 //! and the previews.
 
 mod config;
+mod density;
 mod field;
 mod previews;
 mod saved;
@@ -12,7 +13,8 @@ mod task;
 pub mod views;
 
 pub use config::{ImagesConfig, ImagesData, RadianceSection};
-pub use field::{EmptySpace, FrozenField, TapeField};
+pub use density::{BETA_PARAM, TrainedDensity};
+pub use field::{EmptySpace, FrozenField, TapeField, empty_margin};
 pub use previews::{render_colour, render_geometry};
 pub use saved::{SavedImages, load_networks};
 pub use selection::{COARSE_GROUP, Selection, coarse_tau, weights};

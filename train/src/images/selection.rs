@@ -151,7 +151,6 @@ pub fn coarse_tau<S: Sdf>(
     tau
 }
 
-
 /// The compositing weights `T_i (1 - e^{-tau_i})` of optical depths `tau` (`R x S`), without a tape: what
 /// hierarchical sampling places its fine samples by.
 pub fn weights(tau: &Array2<f32>) -> Array2<f32> {

@@ -2,6 +2,7 @@
 //! the losses (SPEC section 1): the colour's mean squared error, and for a surface the `inter` and eikonal terms
 //! on random points in the bounds, as the course trains VolSDF.
 
+use super::density::TrainedDensity;
 use super::field::TapeField;
 use super::selection::Selection;
 use crate::RunRng;
@@ -11,9 +12,7 @@ use crate::points::{Batch, INTER_SHARPNESS, LossWeights, fused_step, uniform_poi
 use nsr_autodiff::ndarray::{Array2, s};
 use nsr_autodiff::{Real, Tape, Var, concat, grad};
 use nsr_render::Ray;
-use nsr_render::volume::{
-    Density, DensityKind, Passed, RadianceField, RaySamples, Stratified, composite_partial, render_batch,
-};
+use nsr_render::volume::{Density, Passed, RadianceField, RaySamples, Stratified, composite_partial, render_batch};
 use nsr_sdf::{Aabb, Vec3};
 use serde::Serialize;
 
@@ -87,7 +86,7 @@ pub fn loss_var<T: Real>(
     w: &[Var<T>],
     batch: &ImageBatch,
     selection: Option<&Selection>,
-    density: &DensityKind,
+    density: &dyn Density<T>,
     weights: &GeometryWeights,
     background: [f32; 3],
     geometry: bool,
@@ -125,12 +124,12 @@ pub fn loss_var<T: Real>(
 fn render_selected<T: Real, F: RadianceField<T>>(
     tape: &Tape<T>,
     field: &F,
-    density: &DensityKind,
+    density: &dyn Density<T>,
     batch: &ImageBatch,
     sel: &Selection,
     bg: [T; 3],
 ) -> Var<T> {
-    assert_eq!(Density::<T>::lookahead(density), 0, "kept samples are composited without their neighbours");
+    assert_eq!(density.lookahead(), 0, "kept samples are composited without their neighbours");
     let (r, s) = batch.samples.t.dim();
     let k = sel.per_ray;
     let c = |v: f32| T::from_f64(v as f64);
@@ -185,14 +184,17 @@ pub fn tape_step(
     net: &mut RadianceNetwork,
     batch: &ImageBatch,
     selection: Option<&Selection>,
-    density: &DensityKind,
+    density: &TrainedDensity,
     weights: &GeometryWeights,
     background: [f32; 3],
     fused_geometry: bool,
 ) -> ImageLosses {
     let tape = Tape::new();
     let w = net.params.leaves(&tape);
-    let (total, mut terms) = loss_var(net, &w, batch, selection, density, weights, background, !fused_geometry);
+    let on_tape = density.on_tape(&w);
+    let (total, mut terms) =
+        loss_var(net, &w, batch, selection, on_tape.as_ref(), weights, background, !fused_geometry);
+    drop(on_tape);
     let grads = grad(&[&total], &w.iter().collect::<Vec<_>>(), false).expect("weights are on the tape");
     drop(w);
     net.params.zero_grad();

@@ -3,7 +3,8 @@
 //! held-out views, the colour and geometry turntables and the mesh.
 
 use super::config::ImagesConfig;
-use super::field::{EmptySpace, FrozenField};
+use super::density::TrainedDensity;
+use super::field::{EmptySpace, FrozenField, empty_margin};
 use super::previews::{render_colour, render_geometry};
 use super::saved::SavedImages;
 use super::selection::{Selection, coarse_tau, weights};
@@ -45,7 +46,10 @@ pub struct ImagesTask {
     out: PathBuf,
     data: PosedDataset,
     net: RadianceNetwork,
+    /// The renderer's settings (their density with the config's numbers; see `density`).
     settings: VolumeSettings,
+    /// The density trained with (a learned beta lives among the parameters).
+    density: TrainedDensity,
     cameras: Vec<Camera>,
     /// Where random points for the geometry terms are drawn (`training.bounds`).
     bounds: Aabb,
@@ -90,6 +94,8 @@ pub struct ImagesOutcome {
     pub mesh: Option<PathBuf>,
     /// Its triangle count.
     pub mesh_triangles: usize,
+    /// VolSDF's beta at the end (learned, or the config's).
+    pub beta: Option<f32>,
 }
 
 impl LossTerms for ImageLosses {
@@ -116,7 +122,8 @@ impl ImagesTask {
         let [w, h] = cfg.data.image_size;
         let cameras = cfg.cameras.turntable(Turntable::VOLUME).cameras(w, h)?;
         let t = &cfg.training;
-        let net = RadianceNetwork::new(cfg.implicit_function.network(), t.init, rng)?;
+        let mut net = RadianceNetwork::new(cfg.implicit_function.network(), t.init, rng)?;
+        let density = TrainedDensity::new(&cfg.renderer, settings.density, &mut net.params)?;
         Ok(ImagesTask {
             bounds: Aabb::new(Vec3::from(t.bounds[0]), Vec3::from(t.bounds[1])),
             scene: cfg.scene_bounds(),
@@ -130,6 +137,7 @@ impl ImagesTask {
             data,
             net,
             settings,
+            density,
             cameras,
             empty: None,
             empty_age: 0,
@@ -141,9 +149,9 @@ impl ImagesTask {
         &self.net
     }
 
-    /// The volume renderer's settings.
-    pub fn settings(&self) -> &VolumeSettings {
-        &self.settings
+    /// The volume renderer's settings, with the density as it stands (a learned beta at its current value).
+    pub fn settings(&self) -> VolumeSettings {
+        VolumeSettings { density: self.density.current(&self.net.params), ..self.settings }
     }
 
     /// The dataset.
@@ -154,7 +162,7 @@ impl ImagesTask {
     /// Whether steps evaluate only the samples that matter (`sampler.skip_empty`): a surface, and a density
     /// that reads no neighbouring samples.
     fn skipping(&self) -> bool {
-        self.cfg.sampler.skip_empty && self.cfg.has_surface() && Density::<f32>::lookahead(&self.settings.density) == 0
+        self.cfg.sampler.skip_empty && self.cfg.has_surface() && Density::<f32>::lookahead(&self.density.kind) == 0
     }
 
     /// Whether the geometry terms take the fused pass (`training.force_tape` keeps them on the tape).
@@ -162,21 +170,10 @@ impl ImagesTask {
         fused_geometry_applies(&self.net) && !self.cfg.training.force_tape
     }
 
-    /// The SDF level beyond which a sample adds less than `sampler.skip_below` optical depth (jittered samples
-    /// are up to two bins apart).
-    fn empty_margin(&self, eps: f32) -> f32 {
-        let length = 2.0 * self.settings.stratified().bin_width();
-        self.settings.density.margin(eps.max(f32::MIN_POSITIVE), length).unwrap_or(f32::INFINITY)
-    }
-
     /// The networks frozen for rendering, skipping empty space where the density adds less than the renderer's
     /// termination threshold of optical depth per sample.
     pub fn frozen(&self) -> FrozenField {
-        let empty = self.cfg.has_surface().then(|| {
-            let margin = self.empty_margin(self.settings.termination);
-            EmptySpace::build(&self.net, self.scene, GridSettings::default(), margin)
-        });
-        FrozenField::new(&self.net, self.scene, empty)
+        FrozenField::for_images(&self.net, self.scene, &self.settings(), self.cfg.has_surface())
     }
 
     fn held_out_psnr(&self, field: &FrozenField) -> Result<Option<ImagesEvaluation>> {
@@ -187,7 +184,7 @@ impl ImagesTask {
         let renders: Vec<Vec<f32>> = held
             .iter()
             .map(|v| {
-                let img = render_image(field, v.camera(), &self.settings);
+                let img = render_image(field, v.camera(), &self.settings());
                 img.pixels.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
             })
             .collect();
@@ -199,7 +196,7 @@ impl ImagesTask {
 
     fn render_to(&self, field: &FrozenField) -> Result<PathBuf> {
         let gif = self.out.join("part_3.gif");
-        render_colour(field, &self.cameras, &self.settings, &gif)?;
+        render_colour(field, &self.cameras, &self.settings(), &gif)?;
         if self.cfg.has_surface() {
             render_geometry(&self.net, self.scene, &self.cameras, &self.out.join("part_3_geometry.gif"))?;
         }
@@ -257,14 +254,17 @@ impl Task for ImagesTask {
         let n = self.cfg.training.batch_size;
         let random = if self.cfg.has_surface() { n } else { 0 };
         let mut batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
-        let (bg, density, fused) = (self.settings.background, self.settings.density, self.fused());
+        let (bg, fused) = (self.settings.background, self.fused());
+        // Passes without a tape see beta as it stands.
+        let density = self.density.current(&self.net.params);
         let (skipping, fine) = (self.skipping(), self.settings.n_importance);
         if !skipping && fine == 0 {
-            return tape_step(&mut self.net, &batch, None, &density, &self.weights, bg, fused);
+            return tape_step(&mut self.net, &batch, None, &self.density, &self.weights, bg, fused);
         }
         let sampler = &self.cfg.sampler;
         if skipping && (self.empty.is_none() || self.empty_age >= sampler.occupancy_interval) {
-            let margin = self.empty_margin(sampler.skip_below);
+            let settings = VolumeSettings { density, ..self.settings };
+            let margin = empty_margin(&settings, sampler.skip_below);
             self.empty = Some(EmptySpace::build(&self.net, self.scene, training_grid(), margin));
             self.empty_age = 0;
         }
@@ -281,7 +281,7 @@ impl Task for ImagesTask {
             let (rays, samples) = (&batch.rays, &batch.samples);
             Selection::coarse(&coarse, empty, &density, rays, samples, sampler.skip_below, sampler.skip_behind)
         });
-        tape_step(&mut self.net, &batch, selection.as_ref(), &density, &self.weights, bg, fused)
+        tape_step(&mut self.net, &batch, selection.as_ref(), &self.density, &self.weights, bg, fused)
     }
 
     fn pretrain_step(&mut self, rng: &mut RunRng) -> f32 {
@@ -310,6 +310,7 @@ impl Task for ImagesTask {
         };
         let held_out = self.held_out_psnr(&field)?;
         self.render_to(&field)?;
-        Ok(ImagesOutcome { selection: self.data.selection().clone(), held_out, mesh, mesh_triangles })
+        let beta = self.density.beta(&self.net.params);
+        Ok(ImagesOutcome { selection: self.data.selection().clone(), held_out, mesh, mesh_triangles, beta })
     }
 }

@@ -9,6 +9,7 @@
 //! expected-depth point as `0.5 (n + 1)`, black where the opacity is at most [`SURFACE_OPACITY`]. A raw density
 //! (NeRF) has no surface, so no normal picture.
 
+use super::density::TrainedDensity;
 use super::field::FrozenField;
 use super::saved::{SavedImages, load_networks};
 use crate::data::posed::PosedView;
@@ -63,10 +64,12 @@ pub struct ViewScore {
 impl ViewRenderer {
     /// The renderer of `net`, trained as `saved` describes.
     pub fn new(net: &RadianceNetwork, saved: &SavedImages) -> Result<Self> {
-        let settings = saved.images.renderer.settings(&saved.images.sampler)?;
+        let density = TrainedDensity::of(net, saved)?;
+        let settings = saved.settings(net, &density)?;
         let bounds = saved.bounds();
-        let surface = saved.images.has_surface().then(|| NeuralSdf::new(&net.distance_network(), bounds));
-        Ok(Self { field: FrozenField::new(net, bounds, None), settings, surface })
+        let has_surface = saved.images.has_surface();
+        let surface = has_surface.then(|| NeuralSdf::new(&net.distance_network(), bounds));
+        Ok(Self { field: FrozenField::for_images(net, bounds, &settings, has_surface), settings, surface })
     }
 
     /// The renderer of the image-training checkpoint at `path` (a directory or its `checkpoint.json`), with the
