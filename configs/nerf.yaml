@@ -38,6 +38,7 @@ training:
   resume: false
   max_seconds: null
   eval_at_seconds: []
+  eval_every_steps: null
   inter_weight: 0.0
   eikonal_weight: 0.0
   bounds: [[-4.0, -4.0, -4.0], [4.0, 4.0, 4.0]]

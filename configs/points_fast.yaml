@@ -40,6 +40,7 @@ training:
   resume: false
   max_seconds: null
   eval_at_seconds: []
+  eval_every_steps: null
   inter_weight: 0.1
   eikonal_weight: 0.02
   normal_weight: 0.0

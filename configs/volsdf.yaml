@@ -53,6 +53,7 @@ training:
   resume: false
   max_seconds: null
   eval_at_seconds: []
+  eval_every_steps: null
   inter_weight: 0.1
   eikonal_weight: 0.02
   bounds: [[-4.0, -4.0, -4.0], [4.0, 4.0, 4.0]]

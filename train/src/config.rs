@@ -47,6 +47,9 @@ pub struct TrainingConfig {
     /// held-out points (SPEC W3: 30, 60, 120, 240, 480); the results go to the summary's `timeline`.
     #[serde(default)]
     pub eval_at_seconds: Vec<f64>,
+    /// Also measure every this many steps (quality against steps rather than time); absent, never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_every_steps: Option<u64>,
     /// Weight of the inter term.
     pub inter_weight: f32,
     /// Weight of the eikonal term.
@@ -113,6 +116,9 @@ impl TrainingConfig {
         }
         if let Some(s) = self.eval_at_seconds.iter().find(|s| !(s.is_finite() && **s >= 0.0)) {
             return bad("eval_at_seconds", format!("seconds >= 0, got {s}"));
+        }
+        if self.eval_every_steps == Some(0) {
+            return bad("eval_every_steps", "an integer >= 1".into());
         }
         Ok(())
     }

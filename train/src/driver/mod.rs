@@ -3,8 +3,8 @@
 //!
 //! The flow, top to bottom in [`train`]: resume from the checkpoint folder (when `training.resume` and one is
 //! there), pretraining (`training.pretrain_iters` steps of the task's own, once per run), then epochs of steps
-//! with the learning-rate schedule, the evaluation timeline (`training.eval_at_seconds`, the clock paused while
-//! it measures), `training.max_seconds`, checkpoints every `training.checkpoint_interval` epochs and renders every
+//! with the learning-rate schedule, the evaluation timeline (`training.eval_at_seconds` and
+//! `training.eval_every_steps`, the clock paused while it measures), `training.max_seconds`, checkpoints every `training.checkpoint_interval` epochs and renders every
 //! `training.render_interval`, the progress bar; at the end a checkpoint, the task's final outputs and the summary
 //! JSON. After every step the loss terms, the gradients and (after the optimiser's update) the parameters are
 //! checked: anything NaN or infinite stops the run with [`Error::Diverged`], naming the step and what broke,
@@ -188,10 +188,12 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             steps += 1;
             progress.update(epoch, steps, &l.message());
             losses = Some(l);
-            if let Some(&mark) = marks.peek()
-                && clock.seconds() >= mark
-            {
-                marks.next();
+            let due = marks.peek().is_some_and(|&mark| clock.seconds() >= mark);
+            let every = cfg.eval_every_steps.is_some_and(|n| steps.is_multiple_of(n));
+            if due || every {
+                if due {
+                    marks.next();
+                }
                 // The evaluation is not training: the clock stops while it runs.
                 clock.pause();
                 if let Some(evaluation) = task.evaluate()? {
