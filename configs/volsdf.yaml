@@ -22,6 +22,9 @@ renderer:
   white_background: false
   alpha: 10.0
   beta: 0.05
+  # Learn beta from this start, as VolSDF does (beta = |b| + beta_min); the course keeps it fixed.
+  learn_beta: false
+  beta_min: 1.0e-4
 
 sampler:
   type: stratified
@@ -31,7 +34,8 @@ sampler:
   n_importance: 0
   # The toolkit's step: only samples whose density matters go on the tape (false: all 128, as the course).
   skip_empty: true
-  skip_below: 1.0e-4
+  skip_below: 1.0e-3
+  skip_behind: 1.0e-3
   occupancy_interval: 16
 
 training:
@@ -49,6 +53,7 @@ training:
   resume: false
   max_seconds: null
   eval_at_seconds: []
+  eval_every_steps: null
   inter_weight: 0.1
   eikonal_weight: 0.02
   bounds: [[-4.0, -4.0, -4.0], [4.0, 4.0, 4.0]]

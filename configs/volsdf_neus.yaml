@@ -29,7 +29,8 @@ sampler:
   n_importance: 0
   # The toolkit's step: only samples whose density matters go on the tape (false: all 128, as the course).
   skip_empty: true
-  skip_below: 1.0e-4
+  skip_below: 1.0e-3
+  skip_behind: 1.0e-3
   occupancy_interval: 16
 
 training:
@@ -47,6 +48,7 @@ training:
   resume: false
   max_seconds: null
   eval_at_seconds: []
+  eval_every_steps: null
   inter_weight: 0.1
   eikonal_weight: 0.02
   bounds: [[-4.0, -4.0, -4.0], [4.0, 4.0, 4.0]]

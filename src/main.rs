@@ -2,9 +2,13 @@
 //! --config-name=NAME key=value ...` did, dispatching on the config's `type`.
 
 mod config;
+mod dataset_job;
+mod eval_job;
 mod images_job;
 mod points_job;
 mod render_job;
+mod scene;
+mod trained;
 
 use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
@@ -52,30 +56,54 @@ enum Command {
         #[arg(long)]
         ascii: bool,
     },
-    /// Chamfer distance (SPEC section 4) between a checkpoint's mesh and a point file, printed and saved as JSON.
-    Eval {
-        /// Checkpoint directory (or its checkpoint.json).
+    /// A NeRF-synthetic dataset (RGBA views, transforms_train.json, transforms_test.json) of an analytic
+    /// `type: render` config, lit by a fixed key light, for training on images of a known surface.
+    Dataset {
+        /// The scene config: `configs/NAME.yaml`, or the built-in config of that name.
+        #[arg(long)]
+        config_name: String,
+        /// Folder holding the configs.
+        #[arg(long, default_value_os_t = config::default_dir())]
+        config_dir: PathBuf,
+        /// The dataset folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Training views (a Fibonacci spiral over the upper hemisphere and a little below).
+        #[arg(long, default_value_t = 100)]
+        views: usize,
+        /// Test views (the same spiral, turned).
+        #[arg(long, default_value_t = 20)]
+        test_views: usize,
+        /// Image size `W H` (default: the config's data.image_size).
+        #[arg(long, num_args = 2, value_names = ["W", "H"])]
+        size: Option<Vec<usize>>,
+        /// Distance of the cameras from the origin.
+        #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+        radius: f32,
+        /// Hydra-style overrides of the scene config.
+        overrides: Vec<String>,
+    },
+    /// Every pose of a transforms JSON rendered with an image-training checkpoint: colour, depth, opacity and
+    /// (for a surface) normal PNGs per view.
+    Render {
+        /// Checkpoint directory (or its checkpoint.json) of a VolSDF, NeuS or NeRF run.
         #[arg(long)]
         checkpoint: PathBuf,
-        /// Reference points (.npz, .npy, .ply, .xyz).
+        /// The poses: a NeRF-synthetic transforms JSON (`camera_angle_x`, `frames[].transform_matrix`).
         #[arg(long)]
-        points: PathBuf,
-        /// Array name in an .npz.
-        #[arg(long, default_value = "verts")]
-        key: String,
-        /// First reference point used (1 with --every 2 gives the held-out `verts[1::2]`).
-        #[arg(long, default_value_t = 0)]
-        start: usize,
-        /// Use every this many reference points.
-        #[arg(long, default_value_t = 1)]
-        every: usize,
-        /// Marching-cubes resolution (SPEC W3: 128).
-        #[arg(long, default_value_t = 128)]
-        resolution: usize,
-        /// Where the JSON goes.
-        #[arg(long, default_value = "eval.json")]
-        json: PathBuf,
+        transforms: PathBuf,
+        /// The folder the PNGs go to (`<k>_colour.png`, `_depth.png`, `_opacity.png`, `_normal.png`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image size `W H` (default: the checkpoint's data.image_size).
+        #[arg(long, num_args = 2, value_names = ["W", "H"])]
+        size: Option<Vec<usize>>,
     },
+    /// A checkpoint measured, printed and saved as JSON: with --points, the Chamfer distance (SPEC section 4) of a
+    /// points checkpoint's mesh to a point file; with --transforms, PSNR and SSIM of an image-training
+    /// checkpoint's renders against posed images; with --scene, the Chamfer distance of its surface to an analytic
+    /// scene's.
+    Eval(eval_job::EvalArgs),
 }
 
 fn run(cli: &Cli) -> Result<()> {
@@ -83,30 +111,40 @@ fn run(cli: &Cli) -> Result<()> {
         Some(Command::Mesh { checkpoint, resolution, out, bounds, ascii }) => {
             return points_job::mesh(checkpoint, *resolution, bounds.as_deref(), out, *ascii);
         }
-        Some(Command::Eval { checkpoint, points, key, start, every, resolution, json }) => {
-            let options = points_job::EvalOptions {
-                key: key.clone(),
-                start: *start,
-                every: *every,
-                resolution: *resolution,
-                json: json.clone(),
+        Some(Command::Eval(args)) => return eval_job::run(args),
+        Some(Command::Render { checkpoint, transforms, out, size }) => {
+            trained::require_images(checkpoint, "nsr render")?;
+            return images_job::render(checkpoint, transforms, out, size_flag(size)?);
+        }
+        Some(Command::Dataset { config_name, config_dir, out, views, test_views, size, radius, overrides }) => {
+            let (tree, source) = config::load_render(config_dir, config_name, overrides, "nsr dataset")?;
+            let options = dataset_job::DatasetOptions {
+                out: out.clone(),
+                views: *views,
+                test_views: *test_views,
+                size: size_flag(size)?,
+                radius: *radius,
             };
-            return points_job::eval(checkpoint, points, &options);
+            return dataset_job::run(config::parse(tree, &source)?, &options);
         }
         None => {}
     }
     let tree = config::load(&cli.config_dir, &cli.config_name, &cli.overrides)?;
     let source = format!("config `{}`", cli.config_name);
-    let kind = match tree.get("type") {
-        Some(serde_yaml_ng::Value::String(s)) => s.clone(),
-        Some(_) => bail!("{source}: key `type`: expected a string such as render"),
-        None => bail!("{source}: missing key `type` (expected render, train_points or train_images)"),
-    };
-    match kind.as_str() {
+    match config::job_type(&tree, &source)?.as_str() {
         "render" => render_job::run(config::parse(tree, &source)?, &cli.out),
         "train_points" => points_job::run(config::parse(tree, &source)?, &cli.out),
         "train_images" => images_job::run(config::parse(tree, &source)?, &cli.out),
         other => bail!("{source}: key `type`: unknown job `{other}`, expected render, train_points or train_images"),
+    }
+}
+
+/// The `--size W H` flag, checked.
+pub fn size_flag(size: &Option<Vec<usize>>) -> Result<Option<[usize; 2]>> {
+    match size.as_deref() {
+        None => Ok(None),
+        Some(&[w, h]) if w > 0 && h > 0 => Ok(Some([w, h])),
+        Some(s) => bail!("--size: expected a width and a height > 0, got {s:?}"),
     }
 }
 
@@ -115,12 +153,28 @@ const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code of a training run that diverged (its last good checkpoint is kept).
 const EXIT_DIVERGED: u8 = 3;
 
+/// The error and its causes in one line, each once: library errors that show their source in their own message
+/// (`path: No such file or directory`) would otherwise print it twice.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain().map(|c| c.to_string()) {
+        if text.contains(&cause) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&cause);
+    }
+    text
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", one_line(&e));
             let diverged = matches!(e.downcast_ref(), Some(nsr_train::Error::Diverged { .. }));
             ExitCode::from(if diverged { EXIT_DIVERGED } else { EXIT_BAD_INPUT })
         }

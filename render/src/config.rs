@@ -231,6 +231,12 @@ pub struct VolumeRendererSection {
     /// NeuS's sharpness `s`.
     #[serde(default = "default_s")]
     pub s_value: f32,
+    /// VolSDF's beta is learned (from `beta`, as `|b| + beta_min` with `b` a parameter), as VolSDF itself does.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub learn_beta: bool,
+    /// The floor of a learned beta.
+    #[serde(default = "default_beta_min")]
+    pub beta_min: f32,
     /// A ray whose transmittance falls below this stops (images; training drops its samples' gradients).
     #[serde(default = "default_termination")]
     pub termination_threshold: f32,
@@ -247,6 +253,9 @@ fn default_beta() -> f32 {
 }
 fn default_s() -> f32 {
     50.0
+}
+fn default_beta_min() -> f32 {
+    1e-4
 }
 fn default_termination() -> f32 {
     VolumeSettings::default().termination
@@ -284,9 +293,14 @@ pub struct SamplerSection {
     /// `false` puts every sample on the tape, as the course does.
     #[serde(default = "yes")]
     pub skip_empty: bool,
-    /// With `skip_empty`, samples whose optical depth is below this get no gradient.
-    #[serde(default = "default_skip_below")]
+    /// With `skip_empty`, samples whose optical depth is below this get no gradient (their colour is left out;
+    /// they still attenuate the light behind them).
+    #[serde(default = "default_skip")]
     pub skip_below: f32,
+    /// With `skip_empty`, samples behind the point where a ray's transmittance falls below this get no gradient
+    /// either (at most this much of the ray's colour is left out).
+    #[serde(default = "default_skip")]
+    pub skip_behind: f32,
     /// With `skip_empty`, training steps between rebuilds of the occupancy grid from the current SDF.
     #[serde(default = "default_occupancy_interval")]
     pub occupancy_interval: usize,
@@ -295,8 +309,8 @@ pub struct SamplerSection {
 fn yes() -> bool {
     true
 }
-fn default_skip_below() -> f32 {
-    1e-4
+fn default_skip() -> f32 {
+    1e-3
 }
 fn default_occupancy_interval() -> usize {
     16
@@ -309,6 +323,12 @@ impl SamplerSection {
             return Err(Error::Setting {
                 key: "sampler.skip_below",
                 expected: format!("an optical depth in [0, 1), got {}", self.skip_below),
+            });
+        }
+        if !(self.skip_behind.is_finite() && (0.0..1.0).contains(&self.skip_behind)) {
+            return Err(Error::Setting {
+                key: "sampler.skip_behind",
+                expected: format!("a transmittance in [0, 1), got {}", self.skip_behind),
             });
         }
         if self.occupancy_interval == 0 {
@@ -344,6 +364,20 @@ impl VolumeRendererSection {
                 key: "renderer.use_neus_naive",
                 expected: "either renderer.density or the course's use_neus_naive, not both".into(),
             });
+        }
+        if self.learn_beta {
+            if !matches!(self.density(), DensityKind::VolSdf { .. }) {
+                return Err(Error::Setting {
+                    key: "renderer.learn_beta",
+                    expected: "the volsdf density (beta is VolSDF's)".into(),
+                });
+            }
+            if !(self.beta_min.is_finite() && self.beta_min > 0.0 && self.beta_min < self.beta) {
+                return Err(Error::Setting {
+                    key: "renderer.beta_min",
+                    expected: format!("a number in (0, renderer.beta = {}), got {}", self.beta, self.beta_min),
+                });
+            }
         }
         let background = if self.white_background { [1.0; 3] } else { [0.0; 3] };
         let s = VolumeSettings {
@@ -407,7 +441,8 @@ mod tests {
             max_depth: 6.0,
             n_importance: 0,
             skip_empty: true,
-            skip_below: 1e-4,
+            skip_below: 1e-3,
+            skip_behind: 1e-3,
             occupancy_interval: 16,
         };
         assert_eq!(r.settings(&sampler).unwrap(), VolumeSettings::default());

@@ -3,17 +3,20 @@
 //! and the previews.
 
 mod config;
+mod density;
 mod field;
 mod previews;
 mod saved;
 mod selection;
 mod step;
 mod task;
+pub mod views;
 
 pub use config::{ImagesConfig, ImagesData, RadianceSection};
-pub use field::{EmptySpace, FrozenField, TapeField};
+pub use density::{BETA_PARAM, TrainedDensity};
+pub use field::{EmptySpace, FrozenField, TapeField, empty_margin};
 pub use previews::{render_colour, render_geometry};
 pub use saved::{SavedImages, load_networks};
-pub use selection::Selection;
+pub use selection::{COARSE_GROUP, Selection, coarse_tau, weights};
 pub use step::{GeometryWeights, ImageBatch, ImageLosses, fused_geometry_applies, loss_var, pretrain_step, tape_step};
 pub use task::{ImagesEvaluation, ImagesOutcome, ImagesTask, Summary, train_images};
