@@ -154,7 +154,7 @@ impl RadianceLayout {
     /// through it.
     pub fn forward_var<T: Real>(&self, w: &[Var<T>], points: &Var<T>, dirs: &Var<T>) -> RadianceOutput<T> {
         let cfg = &self.config;
-        let out = self.trunk.forward_var(&w[self.trunk_params.clone()], &cfg.encoding().encode_var(points));
+        let out = self.trunk.forward_fused(&w[self.trunk_params.clone()], &cfg.encoding().encode_var(points));
         let geometry = out.slice(1, 0, 1);
         let mut inputs = vec![out.slice(1, 1, 1 + cfg.feature_width)];
         if let Some(freqs) = cfg.direction_freqs {
@@ -166,13 +166,13 @@ impl RadianceLayout {
             inputs.push(g.div(&len));
         }
         let x = concat(&inputs.iter().collect::<Vec<_>>(), 1);
-        let colour = self.colour.forward_var(&w[self.colour_params.clone()], &x).sigmoid();
+        let colour = self.colour.forward_fused(&w[self.colour_params.clone()], &x).sigmoid();
         RadianceOutput { geometry, colour }
     }
 
     /// The geometry value alone (`N x 1`) at `points`: the trunk without the colour head.
     pub fn geometry_var<T: Real>(&self, w: &[Var<T>], points: &Var<T>) -> Var<T> {
-        let out = self.trunk.forward_var(&w[self.trunk_params.clone()], &self.config.encoding().encode_var(points));
+        let out = self.trunk.forward_fused(&w[self.trunk_params.clone()], &self.config.encoding().encode_var(points));
         out.slice(1, 0, 1)
     }
 
