@@ -65,6 +65,18 @@ macro_rules! impl_real {
     ($t:ty, $gemm:path, $gemm_bias:path $(, { $($extra:tt)* })?) => {
         impl_real!(@impl $t, $gemm, $gemm_bias, { $($($extra)*)? });
     };
+    (@unary $t:ty, $($f:ident),*) => {$(
+        #[inline(always)]
+        fn $f(self) -> Self {
+            <$t>::$f(self)
+        }
+    )*};
+    (@binary $t:ty, $($f:ident),*) => {$(
+        #[inline(always)]
+        fn $f(self, other: Self) -> Self {
+            <$t>::$f(self, other)
+        }
+    )*};
     (@impl $t:ty, $gemm:path, $gemm_bias:path, { $($extra:tt)* }) => {
         impl Real for $t {
             #[inline(always)]
@@ -75,46 +87,8 @@ macro_rules! impl_real {
             fn to_f64(self) -> f64 {
                 self as f64
             }
-            #[inline(always)]
-            fn exp(self) -> Self {
-                <$t>::exp(self)
-            }
-            #[inline(always)]
-            fn ln(self) -> Self {
-                <$t>::ln(self)
-            }
-            #[inline(always)]
-            fn exp_m1(self) -> Self {
-                <$t>::exp_m1(self)
-            }
-            #[inline(always)]
-            fn ln_1p(self) -> Self {
-                <$t>::ln_1p(self)
-            }
-            #[inline(always)]
-            fn sin(self) -> Self {
-                <$t>::sin(self)
-            }
-            #[inline(always)]
-            fn cos(self) -> Self {
-                <$t>::cos(self)
-            }
-            #[inline(always)]
-            fn sqrt(self) -> Self {
-                <$t>::sqrt(self)
-            }
-            #[inline(always)]
-            fn abs(self) -> Self {
-                <$t>::abs(self)
-            }
-            #[inline(always)]
-            fn max(self, other: Self) -> Self {
-                <$t>::max(self, other)
-            }
-            #[inline(always)]
-            fn min(self, other: Self) -> Self {
-                <$t>::min(self, other)
-            }
+            impl_real!(@unary $t, exp, ln, exp_m1, ln_1p, sin, cos, sqrt, abs);
+            impl_real!(@binary $t, max, min);
             fn gemm(
                 alpha: Self,
                 a: ArrayView2<'_, Self>,

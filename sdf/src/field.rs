@@ -68,56 +68,36 @@ pub trait Sdf: Send + Sync {
     }
 }
 
-impl<S: Sdf + ?Sized> Sdf for &S {
-    fn distance(&self, p: Vec3) -> f32 {
-        (**self).distance(p)
-    }
-    fn gradient(&self, p: Vec3) -> Vec3 {
-        (**self).gradient(p)
-    }
-    fn normal(&self, p: Vec3) -> Vec3 {
-        (**self).normal(p)
-    }
-    fn bounds(&self) -> Aabb {
-        (**self).bounds()
-    }
-    fn sublevel_bounds(&self, level: f32) -> Aabb {
-        (**self).sublevel_bounds(level)
-    }
-    fn lipschitz(&self) -> f32 {
-        (**self).lipschitz()
-    }
-    fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
-        (**self).distance_batch(points, out)
-    }
-    fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
-        (**self).normal_batch(points, out)
-    }
+/// A reference or a box to a field is that field: every method forwards, so overrides (batches, bounds) are kept.
+macro_rules! forward_sdf {
+    ($($wrapper:ty),*) => {$(
+        impl<S: Sdf + ?Sized> Sdf for $wrapper {
+            fn distance(&self, p: Vec3) -> f32 {
+                (**self).distance(p)
+            }
+            fn gradient(&self, p: Vec3) -> Vec3 {
+                (**self).gradient(p)
+            }
+            fn normal(&self, p: Vec3) -> Vec3 {
+                (**self).normal(p)
+            }
+            fn bounds(&self) -> Aabb {
+                (**self).bounds()
+            }
+            fn sublevel_bounds(&self, level: f32) -> Aabb {
+                (**self).sublevel_bounds(level)
+            }
+            fn lipschitz(&self) -> f32 {
+                (**self).lipschitz()
+            }
+            fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
+                (**self).distance_batch(points, out)
+            }
+            fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
+                (**self).normal_batch(points, out)
+            }
+        }
+    )*};
 }
 
-impl<S: Sdf + ?Sized> Sdf for Box<S> {
-    fn distance(&self, p: Vec3) -> f32 {
-        (**self).distance(p)
-    }
-    fn gradient(&self, p: Vec3) -> Vec3 {
-        (**self).gradient(p)
-    }
-    fn normal(&self, p: Vec3) -> Vec3 {
-        (**self).normal(p)
-    }
-    fn bounds(&self) -> Aabb {
-        (**self).bounds()
-    }
-    fn sublevel_bounds(&self, level: f32) -> Aabb {
-        (**self).sublevel_bounds(level)
-    }
-    fn lipschitz(&self) -> f32 {
-        (**self).lipschitz()
-    }
-    fn distance_batch(&self, points: Points<'_>, out: &mut [f32]) {
-        (**self).distance_batch(points, out)
-    }
-    fn normal_batch(&self, points: Points<'_>, out: &mut [Vec3]) {
-        (**self).normal_batch(points, out)
-    }
-}
+forward_sdf!(&S, Box<S>);

@@ -15,33 +15,9 @@ use nsr_autodiff::{Tape, Var, concat, grad};
 use std::ops::Range;
 use std::sync::Mutex;
 
-/// The kernels this CPU can run that round like the process's kernel (which the tape uses):
-/// every SIMD kernel when that is one, else the portable kernel alone.
-pub fn kernels_like_tape() -> Vec<Kernel> {
-    let simd = |k: Kernel| k != Kernel::Portable;
-    let tape = nsr_autodiff::gemm::kernel();
-    let kernels: Vec<Kernel> = Kernel::ALL.into_iter().filter(|&k| k.available() && simd(k) == simd(tape)).collect();
-    eprintln!("tape on {tape}; fused step on {kernels:?}");
-    kernels
-}
-
-/// Deterministic data (xorshift), so failures reproduce.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    pub fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        lo + (hi - lo) * ((self.0 >> 40) as f32 / (1u64 << 24) as f32)
-    }
-    pub fn array(&mut self, shape: (usize, usize), lo: f32, hi: f32) -> Array2<f32> {
-        Array2::from_shape_simple_fn(shape, || self.uniform(lo, hi))
-    }
-}
+#[path = "../common/mod.rs"]
+mod common;
+pub use common::{Rng, kernels_like_tape};
 
 /// A network as the tests hold it: weights, `1 x out` biases, skip layers.
 pub struct Net {

@@ -8,7 +8,7 @@ use super::selection::Selection;
 use crate::RunRng;
 use crate::data::posed::PosedDataset;
 use crate::model::{Activation, RadianceNetwork};
-use crate::points::{Batch, INTER_SHARPNESS, LossWeights, fused_step, uniform_points};
+use crate::points::{Batch, INTER_SHARPNESS, LossWeights, fit_on_tape, fused_step, uniform_points};
 use nsr_autodiff::ndarray::{Array2, s};
 use nsr_autodiff::{Real, Tape, Var, concat, grad};
 use nsr_render::Ray;
@@ -229,15 +229,7 @@ fn geometry_step(net: &mut RadianceNetwork, random: &Array2<f32>, weights: &Geom
 /// One step of the course's sphere pretraining of the trunk, `mean (d(p) - (|p| - 1))^2` on `points`; returns
 /// the loss.
 pub fn pretrain_step(net: &mut RadianceNetwork, points: &Array2<f32>) -> f32 {
-    let tape = Tape::new();
-    let w = net.params.leaves(&tape);
-    let d = net.layout.geometry_var(&w, &tape.constant(points.clone()));
-    let target: Vec<f32> = points.outer_iter().map(|p| p.dot(&p).sqrt() - 1.0).collect();
-    let t = tape.constant(Array2::from_shape_vec((target.len(), 1), target).expect("N x 1"));
-    let loss = d.sub(&t).square().mean();
-    let grads = grad(&[&loss], &w.iter().collect::<Vec<_>>(), false).expect("weights are on the tape");
-    drop(w);
-    net.params.zero_grad();
-    net.params.accumulate(&grads);
-    loss.item()
+    let target = points.outer_iter().map(|p| p.dot(&p).sqrt() - 1.0).collect();
+    let layout = &net.layout;
+    fit_on_tape(&mut net.params, target, |tape, w| layout.geometry_var(w, &tape.constant(points.clone())))
 }

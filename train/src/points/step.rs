@@ -9,7 +9,7 @@ use super::losses::{LossWeights, Losses, eikonal_term, inter_term, losses_var, n
 use crate::model::{Activation, Harmonic, NetworkConfig, SdfNetwork, forward_var};
 use nsr_autodiff::fused::{RowCotangents, step};
 use nsr_autodiff::ndarray::{Array2, ArrayView1, ArrayView2, ArrayViewMut2, Axis, concatenate, s};
-use nsr_autodiff::{Real, Tape, Var, grad};
+use nsr_autodiff::{ParamSet, Real, Tape, Var, grad};
 use std::ops::Range;
 
 /// One batch: cloud points (with normals when the normal term is on) and random points in the bounds.
@@ -191,15 +191,26 @@ pub fn pretrain_step(net: &mut SdfNetwork, points: ArrayView2<'_, f32>) -> f32 {
         }
         return out.d_value.iter().zip(&target).map(|(d, t)| (d - t) * (d - t)).sum::<f32>() / n;
     }
+    let config = &net.config;
+    fit_on_tape(&mut net.params, target, |tape, w| forward_var(config, w, &tape.constant(points.to_owned())))
+}
+
+/// `mean (d - t)^2` for the distances `distance` computes from the leaves of `params` on a fresh tape: its
+/// gradient goes into `params`, the loss is returned. Every task's sphere pretraining on the tape is this.
+pub fn fit_on_tape(
+    params: &mut ParamSet<f32>,
+    target: Vec<f32>,
+    distance: impl FnOnce(&Tape<f32>, &[Var<f32>]) -> Var<f32>,
+) -> f32 {
     let tape = Tape::new();
-    let w = net.params.leaves(&tape);
-    let d = forward_var(&net.config, &w, &tape.constant(points.to_owned()));
+    let w = params.leaves(&tape);
+    let d = distance(&tape, &w);
     let t = tape.constant(Array2::from_shape_vec((target.len(), 1), target).expect("N x 1"));
     let loss = d.sub(&t).square().mean();
     let grads = grad(&[&loss], &w.iter().collect::<Vec<_>>(), false).expect("weights are on the tape");
     drop(w);
-    net.params.zero_grad();
-    net.params.accumulate(&grads);
+    params.zero_grad();
+    params.accumulate(&grads);
     loss.item()
 }
 
