@@ -15,7 +15,8 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Neural surface rendering: sphere tracing of analytic SDFs and neural SDFs fitted to point clouds, from YAML configs.
+/// Neural surface rendering: sphere tracing of analytic SDFs, neural SDFs fitted to point clouds, and VolSDF, NeuS and
+/// NeRF trained from posed images, from YAML configs.
 #[derive(Parser, Debug)]
 #[command(version, about, args_conflicts_with_subcommands = true)]
 struct Cli {
