@@ -135,17 +135,14 @@ pub(super) fn rows_dot<S: Simd>(
     mut c: ArrayViewMut2<'_, f32>,
     epi: Epilogue<'_>,
 ) {
-    use super::driver::{as_rows, check, ld, out, rows_ok};
+    use super::driver::{as_rows, contiguous_out, ld};
     assert!(S::available(), "the CPU lacks this kernel's instruction set");
     let ((m, k), (n, k2)) = (a.dim(), bt.dim());
-    if !check(m, k, k2, n, c.dim(), &epi) {
+    let Some(base) = contiguous_out(m, k, k2, n, &mut c, &epi) else {
         return;
-    }
-    assert!(rows_ok(&c.view()), "C needs unit column stride");
-    assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
+    };
     let (a, bt) = (as_rows(a), as_rows(bt));
     let (ap, lda, bp, ldb) = (a.as_ptr(), ld(&a.view()), bt.as_ptr(), ld(&bt.view()));
-    let base = out(&mut c, 1.0, &epi);
     for j0 in (0..n).step_by(S::DOT_O) {
         let o = S::DOT_O.min(n - j0);
         for r0 in (0..m).step_by(S::DOT_H) {

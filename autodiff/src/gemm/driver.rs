@@ -92,6 +92,24 @@ pub(super) fn check(m: usize, k: usize, k2: usize, n: usize, c: (usize, usize), 
     m > 0 && n > 0
 }
 
+/// [`check`] for the single-thread entry points, whose C and mask must have contiguous rows: the epilogue's
+/// pointers at C's origin ([`out`]), or `None` when there is nothing to compute.
+pub(super) fn contiguous_out(
+    m: usize,
+    k: usize,
+    k2: usize,
+    n: usize,
+    c: &mut ArrayViewMut2<'_, f32>,
+    epi: &Epilogue<'_>,
+) -> Option<Out> {
+    if !check(m, k, k2, n, c.dim(), epi) {
+        return None;
+    }
+    assert!(rows_ok(&c.view()), "C needs unit column stride");
+    assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
+    Some(out(c, 1.0, epi))
+}
+
 /// `C = epi(alpha A B)`, any layouts, over the cores unless `parallel` is false (for callers
 /// that already split work).
 ///
@@ -242,13 +260,10 @@ pub(super) fn rows_packed<S: Simd>(
     let (m, k) = a.dim();
     let (k2, n) = b.dim();
     assert_eq!(b.width, S::ROWS_V * S::LANES, "packed for another kernel");
-    if !check(m, k, k2, n, c.dim(), &epi) {
+    let Some(base) = contiguous_out(m, k, k2, n, &mut c, &epi) else {
         return;
-    }
-    assert!(rows_ok(&c.view()), "C needs unit column stride");
-    assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
+    };
     let a = as_rows(a);
-    let base = out(&mut c, 1.0, &epi);
     // SAFETY: the CPU has S; A's rows are contiguous, C and the mask hold m rows, and the
     // packing is one depth block of k rows.
     unsafe { row_block::<S>(&a.view(), 0..m, n, b.data(), k.max(1), base) }
@@ -299,15 +314,12 @@ pub(super) fn at_b<S: Simd>(
 ) {
     assert!(S::available(), "the CPU lacks this kernel's instruction set");
     let ((k, m), (k2, n)) = (p.dim(), u.dim());
-    if !check(m, k, k2, n, c.dim(), &epi) {
+    let Some(base) = contiguous_out(m, k, k2, n, &mut c, &epi) else {
         return;
-    }
-    assert!(rows_ok(&c.view()), "C needs unit column stride");
-    assert!(epi.mask.is_none_or(|h| rows_ok(&h)), "mask needs unit column stride");
+    };
     let (p, u) = (as_rows(p), as_rows(u));
     let (pp, ldp, up, ldu) = (p.as_ptr(), ld(&p.view()), u.as_ptr(), ld(&u.view()));
     let width = S::GRAD_V * S::LANES;
-    let base = out(&mut c, 1.0, &epi);
     // At least one depth block, so that k = 0 still writes C = epi(0).
     let blocks = k.div_ceil(GRAD_KC).max(1);
     for blk in 0..blocks {

@@ -4,11 +4,12 @@
 //! The flow, top to bottom in [`train`]: resume from the checkpoint folder (when `training.resume` and one is
 //! there), pretraining (`training.pretrain_iters` steps of the task's own, once per run), then epochs of steps
 //! with the learning-rate schedule, the evaluation timeline (`training.eval_at_seconds` and
-//! `training.eval_every_steps`, the clock paused while it measures), `training.max_seconds`, checkpoints every `training.checkpoint_interval` epochs and renders every
-//! `training.render_interval`, the progress bar; at the end a checkpoint, the task's final outputs and the summary
-//! JSON. After every step the loss terms, the gradients and (after the optimiser's update) the parameters are
-//! checked: anything NaN or infinite stops the run with [`Error::Diverged`], naming the step and what broke,
-//! before any checkpoint could be written from it, so the last good checkpoint stays in place.
+//! `training.eval_every_steps`, the clock paused while it measures), `training.max_seconds`, checkpoints every
+//! `training.checkpoint_interval` epochs and renders every `training.render_interval`, the progress bar; at the
+//! end a checkpoint, the task's final outputs and the summary JSON. After every step the loss terms, the
+//! gradients and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the
+//! run with [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from
+//! it, so the last good checkpoint stays in place.
 
 mod clock;
 

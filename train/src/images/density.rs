@@ -67,14 +67,13 @@ impl TrainedDensity {
         }
     }
 
-    /// The density of a loaded run (`net` from [`super::load_networks`], which registered a learned beta).
-    pub fn of(net: &crate::model::RadianceNetwork, saved: &super::SavedImages) -> Result<Self> {
-        let kind = saved.images.renderer.settings(&saved.images.sampler)?.density;
-        let learned = saved.images.renderer.learn_beta;
+    /// The density of a loaded run whose renderer is `renderer` (`kind` its fixed form) and whose networks `net`
+    /// came from [`super::load_networks`], which registered a learned beta among their parameters.
+    pub fn of(renderer: &VolumeRendererSection, kind: DensityKind, net: &crate::model::RadianceNetwork) -> Self {
         let index = net.params.iter().position(|p| p.name() == BETA_PARAM);
-        Ok(match (learned, index) {
-            (true, Some(index)) => Self { kind, learned_beta: Some((index, saved.images.renderer.beta_min)) },
+        match (renderer.learn_beta, index) {
+            (true, Some(index)) => Self { kind, learned_beta: Some((index, renderer.beta_min)) },
             _ => kind.into(),
-        })
+        }
     }
 }

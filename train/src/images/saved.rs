@@ -34,9 +34,10 @@ impl SavedImages {
         TrainedDensity::new(&self.images.renderer, kind, &mut net.params)
     }
 
-    /// The volume renderer's settings of the run, with `net`'s learned beta (if any).
-    pub fn settings(&self, net: &RadianceNetwork, density: &TrainedDensity) -> Result<VolumeSettings> {
+    /// The volume renderer's settings of the run, with `net`'s learned beta (if any) at its trained value.
+    pub fn settings(&self, net: &RadianceNetwork) -> Result<VolumeSettings> {
         let s = self.images.renderer.settings(&self.images.sampler)?;
+        let density = TrainedDensity::of(&self.images.renderer, s.density, net);
         Ok(VolumeSettings { density: density.current(&net.params), ..s })
     }
 

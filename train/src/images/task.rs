@@ -181,10 +181,11 @@ impl ImagesTask {
         if held.is_empty() {
             return Ok(None);
         }
+        let settings = self.settings();
         let renders: Vec<Vec<f32>> = held
             .iter()
             .map(|v| {
-                let img = render_image(field, v.camera(), &self.settings());
+                let img = render_image(field, v.camera(), &settings);
                 img.pixels.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
             })
             .collect();

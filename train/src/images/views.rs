@@ -9,7 +9,6 @@
 //! expected-depth point as `0.5 (n + 1)`, black where the opacity is at most [`SURFACE_OPACITY`]. A raw density
 //! (NeRF) has no surface, so no normal picture.
 
-use super::density::TrainedDensity;
 use super::field::FrozenField;
 use super::saved::{SavedImages, load_networks};
 use crate::data::posed::PosedView;
@@ -64,8 +63,7 @@ pub struct ViewScore {
 impl ViewRenderer {
     /// The renderer of `net`, trained as `saved` describes.
     pub fn new(net: &RadianceNetwork, saved: &SavedImages) -> Result<Self> {
-        let density = TrainedDensity::of(net, saved)?;
-        let settings = saved.settings(net, &density)?;
+        let settings = saved.settings(net)?;
         let bounds = saved.bounds();
         let has_surface = saved.images.has_surface();
         let surface = has_surface.then(|| NeuralSdf::new(&net.distance_network(), bounds));
