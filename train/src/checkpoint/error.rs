@@ -1,5 +1,7 @@
 use std::path::PathBuf;
 
+use crate::data::escape_controls;
+
 /// Why a checkpoint could not be written or read.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -12,7 +14,7 @@ pub enum CheckpointError {
         source: std::io::Error,
     },
     /// The sidecar is not a checkpoint description this version reads.
-    #[error("{}: bad checkpoint sidecar: {problem}", path.display())]
+    #[error("{}: bad checkpoint sidecar: {}", path.display(), escape_controls(problem))]
     Sidecar {
         /// The sidecar file.
         path: PathBuf,
@@ -20,7 +22,7 @@ pub enum CheckpointError {
         problem: String,
     },
     /// A tensor file does not match what the sidecar recorded, or is not valid safetensors.
-    #[error("{}: bad tensor file: {problem}", path.display())]
+    #[error("{}: bad tensor file: {}", path.display(), escape_controls(problem))]
     Tensors {
         /// The tensor file.
         path: PathBuf,
@@ -28,7 +30,7 @@ pub enum CheckpointError {
         problem: String,
     },
     /// The checkpoint does not fit what it is loaded into (a missing or misshapen parameter or moment).
-    #[error("{}: {problem}", path.display())]
+    #[error("{}: {}", path.display(), escape_controls(problem))]
     Mismatch {
         /// The checkpoint.
         path: PathBuf,

@@ -3,7 +3,7 @@ use std::path::{Path, PathBuf};
 /// A data file (point cloud, posed-dataset JSON or view image) that could not be used, and why: displays as one
 /// line, `path: problem`.
 #[derive(Debug, thiserror::Error)]
-#[error("{}: {kind}", path.display())]
+#[error("{}: {}", path.display(), escape_controls(&kind.to_string()))]
 pub struct DataError {
     /// The file.
     pub path: PathBuf,
@@ -89,6 +89,19 @@ pub enum DataErrorKind {
         /// The `transforms_*.json` listing it.
         json: PathBuf,
     },
+    /// The image header claims more pixels than the file's bytes could encode (refused before decoding).
+    #[error(
+        "image header claims {width}x{height} pixels, more than a file of {file_len} bytes can hold: the header is \
+         damaged or lies"
+    )]
+    ImageLargerThanFile {
+        /// Width as claimed.
+        width: u64,
+        /// Height as claimed.
+        height: u64,
+        /// The file's length in bytes.
+        file_len: u64,
+    },
     /// The image file cannot be decoded.
     #[error("cannot decode image: {0}")]
     Image(String),
@@ -135,3 +148,9 @@ impl DataErrorKind {
 
 /// Result of loading point clouds.
 pub type Result<T> = std::result::Result<T, DataError>;
+
+/// `text` with control characters (a newline in a key read from a file, say) written as escapes, so that an error
+/// quoting a hostile file stays one line.
+pub(crate) fn escape_controls(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
+}

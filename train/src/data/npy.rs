@@ -8,42 +8,19 @@ use super::DataErrorKind;
 /// Fortran order are accepted, anything else is a dtype or shape error.
 pub fn parse_points(bytes: &[u8]) -> Result<Vec<Vec3>, DataErrorKind> {
     let (header, data) = split_header(bytes)?;
-    let descr = field(&header, "descr").ok_or_else(|| malformed("header has no 'descr'"))?;
-    let descr = descr.trim_matches(|c| c == '\'' || c == '"');
-    let (big, width) = match descr {
-        "<f4" | "=f4" => (false, 4),
-        ">f4" => (true, 4),
-        "<f8" | "=f8" => (false, 8),
-        ">f8" => (true, 8),
-        other => return Err(DataErrorKind::Dtype(format!("'{other}' (expected float32 or float64)"))),
-    };
-    let fortran = match field(&header, "fortran_order").as_deref() {
-        Some("False") => false,
-        Some("True") => true,
-        _ => return Err(malformed("header has no boolean 'fortran_order'")),
-    };
-    let shape = field(&header, "shape").ok_or_else(|| malformed("header has no 'shape'"))?;
-    let dims: Vec<usize> = shape
-        .trim_matches(|c| c == '(' || c == ')')
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| malformed(&format!("shape {shape} is not a tuple of integers"))))
-        .collect::<Result<_, _>>()?;
-    let n = match dims[..] {
-        [n, 3] => n,
-        _ => return Err(DataErrorKind::Shape(format!("{shape} (expected (N, 3))"))),
-    };
-    let need = n.checked_mul(3 * width).ok_or_else(|| malformed("shape overflows"))?;
-    if data.len() < need {
+    let layout = Layout::of(&header)?;
+    let need = layout.data_bytes();
+    if (data.len() as u64) < need {
         return Err(DataErrorKind::Truncated(format!(
-            "{} data bytes of the {need} that shape {shape} needs",
-            data.len()
+            "{} data bytes of the {need} that shape {} needs",
+            data.len(),
+            layout.shape
         )));
     }
-    if data.len() > need {
-        return Err(malformed(&format!("{} bytes after the data of shape {shape}", data.len() - need)));
+    if data.len() as u64 > need {
+        return Err(malformed(&format!("{} bytes after the data of shape {}", data.len() as u64 - need, layout.shape)));
     }
+    let Layout { big, width, fortran, n, .. } = layout;
     let value = |k: usize| -> f32 {
         let b = &data[k * width..(k + 1) * width];
         match (width, big) {
@@ -58,31 +35,108 @@ pub fn parse_points(bytes: &[u8]) -> Result<Vec<Vec3>, DataErrorKind> {
     Ok((0..n).map(|i| Vec3::new(at(i, 0), at(i, 1), at(i, 2))).collect())
 }
 
+/// How long the file whose first bytes are `prefix` is in total, from its header alone: magic, version and
+/// header length, then the header's dtype and shape. `None` while `prefix` is too short to tell. A streaming
+/// reader (the npz archive's) reads no further than this, whatever the container claims.
+pub(crate) fn file_len(prefix: &[u8]) -> Result<Option<u64>, DataErrorKind> {
+    let Some(end) = header_end(prefix)? else { return Ok(None) };
+    if prefix.len() < end {
+        return Ok(None);
+    }
+    let (header, _) = split_header(prefix)?;
+    Ok(Some(end as u64 + Layout::of(&header)?.data_bytes()))
+}
+
 fn malformed(what: &str) -> DataErrorKind {
     DataErrorKind::Malformed(format!("npy {what}"))
 }
 
-/// The header dict text and the data after it.
-fn split_header(bytes: &[u8]) -> Result<(String, &[u8]), DataErrorKind> {
+/// Where the header dict of a file starting with `prefix` ends, or `None` while the length field is cut off.
+pub(crate) fn header_end(prefix: &[u8]) -> Result<Option<usize>, DataErrorKind> {
     const MAGIC: &[u8] = b"\x93NUMPY";
-    if bytes.len() < MAGIC.len() + 2 {
-        return Err(DataErrorKind::Truncated(format!("{} bytes, too short for an npy header", bytes.len())));
-    }
-    if &bytes[..6] != MAGIC {
+    let known = prefix.len().min(MAGIC.len());
+    if prefix[..known] != MAGIC[..known] {
         return Err(malformed("magic string missing (not an .npy array)"));
     }
-    let (len, start) = match bytes[6] {
-        1 if bytes.len() >= 10 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize, 12),
-        1..=3 => return Err(DataErrorKind::Truncated("npy header length cut off".into())),
-        v => return Err(malformed(&format!("version {v} is not 1, 2 or 3"))),
+    let (len, start) = match prefix.get(6) {
+        None => return Ok(None),
+        Some(1) if prefix.len() >= 10 => (u16::from_le_bytes([prefix[8], prefix[9]]) as usize, 10),
+        Some(2 | 3) if prefix.len() >= 12 => (u32::from_le_bytes(prefix[8..12].try_into().unwrap()) as usize, 12),
+        Some(1..=3) => return Ok(None),
+        Some(v) => return Err(malformed(&format!("version {v} is not 1, 2 or 3"))),
     };
-    let end = start + len;
+    // numpy itself refuses headers over 10 000 bytes unless told otherwise; 1 MiB is past any real one.
+    if len > MAX_HEADER_BYTES {
+        return Err(malformed(&format!("header claims {len} bytes (at most {MAX_HEADER_BYTES})")));
+    }
+    Ok(Some(start + len))
+}
+
+/// The longest header dict read.
+const MAX_HEADER_BYTES: usize = 1 << 20;
+
+/// The header dict text and the data after it.
+fn split_header(bytes: &[u8]) -> Result<(String, &[u8]), DataErrorKind> {
+    let Some(end) = header_end(bytes)? else {
+        return Err(DataErrorKind::Truncated(format!("{} bytes, too short for an npy header", bytes.len())));
+    };
+    let start = if bytes[6] == 1 { 10 } else { 12 };
     if bytes.len() < end {
-        return Err(DataErrorKind::Truncated(format!("npy header of {len} bytes cut off at {}", bytes.len() - start)));
+        return Err(DataErrorKind::Truncated(format!(
+            "npy header of {} bytes cut off at {}",
+            end - start,
+            bytes.len() - start
+        )));
     }
     let header = std::str::from_utf8(&bytes[start..end]).map_err(|_| malformed("header is not text"))?;
     Ok((header.to_string(), &bytes[end..]))
+}
+
+/// What the header dict says about the data: byte order, element width, order and the number of rows.
+struct Layout {
+    big: bool,
+    width: usize,
+    fortran: bool,
+    n: usize,
+    /// The shape as written, for messages.
+    shape: String,
+}
+
+impl Layout {
+    fn of(header: &str) -> Result<Self, DataErrorKind> {
+        let descr = field(header, "descr").ok_or_else(|| malformed("header has no 'descr'"))?;
+        let descr = descr.trim_matches(|c| c == '\'' || c == '"');
+        let (big, width) = match descr {
+            "<f4" | "=f4" => (false, 4),
+            ">f4" => (true, 4),
+            "<f8" | "=f8" => (false, 8),
+            ">f8" => (true, 8),
+            other => return Err(DataErrorKind::Dtype(format!("'{other}' (expected float32 or float64)"))),
+        };
+        let fortran = match field(header, "fortran_order").as_deref() {
+            Some("False") => false,
+            Some("True") => true,
+            _ => return Err(malformed("header has no boolean 'fortran_order'")),
+        };
+        let shape = field(header, "shape").ok_or_else(|| malformed("header has no 'shape'"))?;
+        let dims: Vec<usize> = shape
+            .trim_matches(|c| c == '(' || c == ')')
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<usize>().map_err(|_| malformed(&format!("shape {shape} is not a tuple of integers"))))
+            .collect::<Result<_, _>>()?;
+        let n = match dims[..] {
+            [n, 3] => n,
+            _ => return Err(DataErrorKind::Shape(format!("{shape} (expected (N, 3))"))),
+        };
+        Ok(Self { big, width, fortran, n, shape })
+    }
+
+    /// The data's length in bytes (u64 so that a shape of 1e18 rows is a length to compare, not an overflow).
+    fn data_bytes(&self) -> u64 {
+        (self.n as u64).saturating_mul(3 * self.width as u64)
+    }
 }
 
 /// The value text of `key` in a header like `{'descr': '<f4', 'fortran_order': False, 'shape': (3, 3), }`.

@@ -20,10 +20,19 @@ pub fn read_points<R: Read + Seek>(reader: R, key: &str) -> Result<Vec<Vec3>, Da
         return Err(DataErrorKind::MissingKey { key: key.to_string(), available });
     }
     let mut entry = zip.by_name(&name).map_err(zip_error)?;
-    let mut bytes = Vec::with_capacity(entry.size().min(1 << 30) as usize);
-    entry
-        .read_to_end(&mut bytes)
-        .map_err(|e| DataErrorKind::Truncated(format!("array '{key}' cannot be read whole: {e}")))?;
+    // Neither the archive's record of the size nor the array's header is trusted with an allocation: bytes are
+    // read as they come (a deflate stream can unpack to 1000x its size), first the header, then no further than
+    // one byte past the end the header implies, so trailing data is still reported.
+    let cut = |e: std::io::Error| DataErrorKind::Truncated(format!("array '{key}' cannot be read whole: {e}"));
+    let mut bytes = Vec::new();
+    let mut read_to = |bytes: &mut Vec<u8>, len: u64| {
+        (&mut entry).take(len.saturating_sub(bytes.len() as u64)).read_to_end(bytes).map(drop).map_err(cut)
+    };
+    read_to(&mut bytes, 12)?;
+    let Some(header_end) = npy::header_end(&bytes)? else { return npy::parse_points(&bytes) };
+    read_to(&mut bytes, header_end as u64)?;
+    let Some(total) = npy::file_len(&bytes)? else { return npy::parse_points(&bytes) };
+    read_to(&mut bytes, total.saturating_add(1))?;
     npy::parse_points(&bytes)
 }
 

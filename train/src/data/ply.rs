@@ -105,6 +105,10 @@ pub fn parse(bytes: &[u8]) -> Result<PointCloud, DataErrorKind> {
     let (mut points, mut normals) = (Vec::new(), Vec::new());
     let mut row = Vec::new();
     for (ei, e) in elements.iter().enumerate().take(vertex + 1) {
+        reader.check_room(e)?;
+        if e.props.is_empty() {
+            continue; // rows of nothing: a count of 2^40 of them costs nothing to skip
+        }
         for i in 0..e.count {
             row.clear();
             for p in &e.props {
@@ -206,6 +210,29 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
+    /// In a binary body, refuses an element whose rows of scalars cannot fit in the bytes left, before reading
+    /// any, so a header claiming 2^40 vertices is reported at once (lists make rows longer, never shorter).
+    fn check_room(&self, e: &Element) -> Result<(), DataErrorKind> {
+        if self.encoding == Encoding::Ascii {
+            return Ok(());
+        }
+        let row: usize = e
+            .props
+            .iter()
+            .map(|p| match p {
+                Property::Scalar(_, t) | Property::List(t, _) => t.size(),
+            })
+            .sum();
+        let left = self.body.len() - self.pos;
+        if (row as u128) * (e.count as u128) > left as u128 {
+            return Err(DataErrorKind::Truncated(format!(
+                "ply header claims {} {} rows of at least {row} bytes, the file has {left} bytes left",
+                e.count, e.name
+            )));
+        }
+        Ok(())
+    }
+
     fn value(&mut self, t: Scalar, element: &str, i: usize) -> Result<f64, DataErrorKind> {
         let cut = || DataErrorKind::Truncated(format!("ply data ends inside {element} {i}"));
         match self.encoding {

@@ -34,15 +34,21 @@ pub(crate) fn locate(dir: &Path, file_path: &str, frame: usize, json: &Path) -> 
     Err(DataErrorKind::ImageNotFound { frame, json: json.to_path_buf() }.at(&given))
 }
 
-/// The image's size from its header alone, refused when it claims more than [`MAX_VIEW_PIXELS`] pixels.
+/// The most pixels one byte of a compressed image can stand for: LZW (GIF) at its best, a 12-bit code for a run of
+/// 4096 pixels, is ~2730; deflate (PNG) is at most 1032 bytes out per byte in, and a pixel is at least one byte.
+const MAX_PIXELS_PER_FILE_BYTE: u64 = 4096;
+
+/// The image's size from its header alone, refused when it claims more than [`MAX_VIEW_PIXELS`] pixels or more
+/// than a file of its length could hold, so a header that lies cannot make the decoder allocate for it.
 pub(crate) fn header_size(path: &Path) -> Result<(u32, u32), DataErrorKind> {
     let (width, height) = reader(path)?.into_dimensions().map_err(|e| DataErrorKind::Image(e.to_string()))?;
-    if width as u64 * height as u64 > MAX_VIEW_PIXELS {
-        return Err(DataErrorKind::ImageTooLarge {
-            width: width as u64,
-            height: height as u64,
-            limit: MAX_VIEW_PIXELS,
-        });
+    let (w, h) = (width as u64, height as u64);
+    if w * h > MAX_VIEW_PIXELS {
+        return Err(DataErrorKind::ImageTooLarge { width: w, height: h, limit: MAX_VIEW_PIXELS });
+    }
+    let file_len = std::fs::metadata(path)?.len();
+    if w * h > file_len.saturating_mul(MAX_PIXELS_PER_FILE_BYTE) {
+        return Err(DataErrorKind::ImageLargerThanFile { width: w, height: h, file_len });
     }
     Ok((width, height))
 }
