@@ -51,27 +51,32 @@ pub fn load(dir: &Path, name: &str, overrides: &[String]) -> Result<Value> {
 /// Applies `a.b.c=value` (value parsed as YAML, so `[512,512]`, `0.01`, `true` work). As in Hydra, the key must
 /// already exist; `+a.b=value` adds a new one.
 pub fn apply_override(tree: &mut Value, text: &str) -> Result<()> {
-    let (key, raw) = text.split_once('=').ok_or_else(|| anyhow!("override `{text}`: expected key=value"))?;
+    // Shown escaped, so that a newline or control byte in an override cannot break the one-line error.
+    let shown = text.escape_debug().to_string();
+    let (key, raw) = text.split_once('=').ok_or_else(|| anyhow!("override `{shown}`: expected key=value"))?;
     let (add, key) = match key.strip_prefix('+') {
         Some(k) => (true, k),
         None => (false, key),
     };
-    if key.is_empty() || key.split('.').any(str::is_empty) {
-        bail!("override `{text}`: the key must be dotted names like renderer.max_iters");
+    if key.is_empty()
+        || key.split('.').any(str::is_empty)
+        || key.contains(|c: char| c.is_whitespace() || c.is_control())
+    {
+        bail!("override `{shown}`: the key must be dotted names like renderer.max_iters");
     }
     let value: Value = serde_yaml_ng::from_str(raw)
-        .map_err(|e| anyhow!("override `{text}`: the value is not valid YAML: {}", one_line(&e.to_string())))?;
+        .map_err(|e| anyhow!("override `{shown}`: the value is not valid YAML: {}", one_line(&e.to_string())))?;
     let parts: Vec<&str> = key.split('.').collect();
     let mut node = tree;
     for (depth, part) in parts.iter().enumerate() {
         let map: &mut Mapping = node
             .as_mapping_mut()
-            .ok_or_else(|| anyhow!("override `{text}`: `{}` is not a section", parts[..depth].join(".")))?;
+            .ok_or_else(|| anyhow!("override `{shown}`: `{}` is not a section", parts[..depth].join(".")))?;
         let k = Value::String(part.to_string());
         let last = depth + 1 == parts.len();
         if !map.contains_key(&k) {
             if !add {
-                bail!("override `{text}`: unknown key `{}` (use +{key}=... to add a key)", parts[..=depth].join("."));
+                bail!("override `{shown}`: unknown key `{}` (use +{key}=... to add a key)", parts[..=depth].join("."));
             }
             map.insert(k.clone(), if last { Value::Null } else { Value::Mapping(Mapping::new()) });
         }
@@ -122,6 +127,9 @@ pub fn default_dir() -> PathBuf {
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
+
+#[cfg(test)]
+mod hostile;
 
 #[cfg(test)]
 mod tests {

@@ -155,7 +155,8 @@ const EXIT_BAD_INPUT: u8 = 2;
 const EXIT_DIVERGED: u8 = 3;
 
 /// The error and its causes in one line, each once: library errors that show their source in their own message
-/// (`path: No such file or directory`) would otherwise print it twice.
+/// (`path: No such file or directory`) would otherwise print it twice. Control characters (from a hostile file's
+/// keys or an override) are escaped, so the line stays one line.
 fn one_line(e: &anyhow::Error) -> String {
     let mut text = String::new();
     for cause in e.chain().map(|c| c.to_string()) {
@@ -167,7 +168,7 @@ fn one_line(e: &anyhow::Error) -> String {
         }
         text.push_str(&cause);
     }
-    text
+    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn main() -> ExitCode {

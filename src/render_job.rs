@@ -4,6 +4,7 @@ use crate::scene::{AnalyticScene, ImplicitFunction};
 use anyhow::{Result, bail};
 use nsr_render::config::{CamerasSection, OutputSection, ShadingName, SphereTracingSection, Turntable};
 use nsr_render::turntable::{Stills, render_turntable, write_turntable};
+use nsr_render::{Camera, TraceSettings};
 use serde::Deserialize;
 use std::path::Path;
 use std::time::Instant;
@@ -44,16 +45,34 @@ pub struct Data {
     pub image_size: [usize; 2],
 }
 
+/// Everything a render config asks for, built and checked before any pixel is traced.
+pub struct RenderPlan {
+    settings: TraceSettings,
+    scene: AnalyticScene,
+    cameras: Vec<Camera>,
+    shading: ShadingName,
+}
+
+impl RenderPlan {
+    /// The plan of `cfg`, or its first bad key.
+    pub fn of(cfg: &RenderConfig) -> Result<Self> {
+        let [w, h] = cfg.data.image_size;
+        if w == 0 || h == 0 {
+            bail!("key `data.image_size`: expected two integers > 0, got [{w}, {h}]");
+        }
+        Ok(Self {
+            settings: cfg.renderer.settings()?,
+            scene: AnalyticScene::new(&cfg.implicit_function)?,
+            cameras: cfg.cameras.turntable(Turntable::ANALYTIC).cameras(w, h)?,
+            shading: cfg.renderer.shading.unwrap_or(ShadingName::Unlit),
+        })
+    }
+}
+
 /// Renders the turntable of `cfg` into `out`.
 pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
     let [w, h] = cfg.data.image_size;
-    if w == 0 || h == 0 {
-        bail!("key `data.image_size`: expected two integers > 0, got [{w}, {h}]");
-    }
-    let settings = cfg.renderer.settings()?;
-    let scene = AnalyticScene::new(&cfg.implicit_function)?;
-    let cameras = cfg.cameras.turntable(Turntable::ANALYTIC).cameras(w, h)?;
-    let shading = cfg.renderer.shading.unwrap_or(ShadingName::Unlit);
+    let RenderPlan { settings, scene, cameras, shading } = RenderPlan::of(&cfg)?;
 
     let start = Instant::now();
     let frames = render_turntable(scene.sdf(), &cameras, &settings, |c| shading.for_camera(c), &scene.albedo());

@@ -72,3 +72,48 @@ fn malformed_config_file_is_reported_with_its_path() {
     fails_with(&["--config-dir", dir.to_str().unwrap(), "--config-name", "broken"], &["broken.yaml", "malformed YAML"]);
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn hostile_files_and_overrides_are_one_line_errors_with_exit_code_2() {
+    let dir = scratch("hostile");
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = dir.to_str().unwrap();
+    // A point cloud whose header claims 1e12 points: refused before any allocation.
+    let header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000, 3), }\n";
+    let mut npy = b"\x93NUMPY\x01\x00".to_vec();
+    npy.extend((header.len() as u16).to_le_bytes());
+    npy.extend(header.as_bytes());
+    std::fs::write(dir.join("huge.npy"), npy).unwrap();
+    let data = format!("data.data_dir={d}");
+    fails_with(&["--config-name", "points", &data, "data.point_cloud_path=huge.npy"], &["huge.npy", "truncated"]);
+    // A checkpoint sidecar that is not JSON, for each command that reads one.
+    let ckpt = dir.join("ckpt");
+    std::fs::create_dir_all(&ckpt).unwrap();
+    std::fs::write(ckpt.join("checkpoint.json"), b"{\"format\": \"nsr-checkpoint\", \"version\": 2, \"weights\"")
+        .unwrap();
+    let c = ckpt.to_str().unwrap();
+    fails_with(&["mesh", "--checkpoint", c, "--out", &format!("{d}/m.ply")], &["checkpoint.json"]);
+    let t = format!("{d}/transforms.json");
+    std::fs::write(&t, "{\"camera_angle_x\": 0.6, \"frames\": []}").unwrap();
+    fails_with(&["render", "--checkpoint", c, "--transforms", &t, "--out", d], &["checkpoint.json"]);
+    // A dataset whose transforms file nests 100 000 levels deep: skipped without a stack overflow, and the file
+    // reported for what it lacks.
+    std::fs::create_dir_all(dir.join("deep")).unwrap();
+    let deep = format!("{{\"ignored\": {}{}, \"camera_angle_x\": 0.6}}", "[".repeat(100_000), "]".repeat(100_000));
+    std::fs::write(dir.join("deep/transforms_train.json"), deep).unwrap();
+    fails_with(
+        &["--config-name", "volsdf", "--out", d, &data, "data.dataset_path=deep"],
+        &["transforms_train.json", "missing `frames`"],
+    );
+    // A config of a billion laughs (nine levels of ten aliases each) is refused, not expanded.
+    let mut yaml = String::from("type: render\na0: &a0 [x, x, x, x, x, x, x, x, x, x]\n");
+    for k in 1..9 {
+        yaml += &format!("a{k}: &a{k} [{}]\n", vec![format!("*a{}", k - 1); 10].join(", "));
+    }
+    std::fs::write(dir.join("laughs.yaml"), yaml).unwrap();
+    fails_with(&["--config-dir", d, "--config-name", "laughs"], &["laughs.yaml"]);
+    // An override holding a newline stays one line, shown escaped.
+    fails_with(&["--config-name", "torus", "renderer.max_iters=1\n2"], &["renderer.max_iters"]);
+    fails_with(&["--config-name", "torus", "renderer.max\niters=2"], &["max\\niters"]);
+    std::fs::remove_dir_all(dir).ok();
+}
