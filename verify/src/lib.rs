@@ -23,6 +23,7 @@ pub mod conformance;
 pub mod fixture;
 mod report;
 pub mod spec;
+pub mod stress;
 mod tolerance;
 
 pub use fixture::ViewFixture;

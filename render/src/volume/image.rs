@@ -146,7 +146,10 @@ fn render_chunk<F: RadianceField<f32> + ?Sized>(
 
 /// Whether the ray's `[near, far]` segment meets `bounds`.
 fn meets(bounds: &Aabb, ray: &Ray, near: f32, far: f32) -> bool {
-    if bounds.is_empty() {
+    // A ray with a NaN or infinite origin or direction, or no direction, samples nothing: it shows the background
+    // (opacity 0) instead of spreading NaN through its pixel.
+    let usable = ray.origin.iter().chain(ray.dir.iter()).all(|v| v.is_finite()) && ray.dir != Vec3::zeros();
+    if !usable || bounds.is_empty() {
         return false;
     }
     let inv = ray.dir.map(|d| 1.0 / d);
