@@ -1,74 +1,15 @@
 //! The `points` job end to end on a small synthetic cloud (no data download): training writes the GIFs, mesh,
-//! summary and checkpoints; `nsr mesh` and `nsr eval` read the checkpoint; a run killed with SIGKILL at arbitrary
-//! moments resumes from its last checkpoint; bad input is one line with exit code 2.
+//! summary and checkpoints; `nsr mesh` and `nsr eval` read the checkpoint; bad input is one line with exit code 2;
+//! a diverging run stops with exit code 3. Killed and failing runs are `points_crash.rs`'s.
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::Duration;
-
-fn nsr() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_nsr"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("nsr-points-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// 800 points on a sphere of radius 0.6 (a Fibonacci lattice), as `.xyz`.
-fn sphere_cloud(dir: &Path) {
-    let n = 800;
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    let text: String = (0..n)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let r = (1.0 - y * y).sqrt();
-            let t = golden * i as f64;
-            format!("{} {} {}\n", 0.6 * r * t.cos() + 0.2, 0.6 * y, 0.6 * r * t.sin())
-        })
-        .collect();
-    std::fs::write(dir.join("sphere.xyz"), text).unwrap();
-}
-
-/// A small but complete run: every stage of the real pipeline on a tiny network.
-fn small_args(dir: &Path, extra: &[&str]) -> Vec<String> {
-    let mut a: Vec<String> = [
-        "--config-name",
-        "points",
-        "--out",
-        dir.to_str().unwrap(),
-        &format!("data.data_dir={}", dir.display()),
-        "data.point_cloud_path=sphere.xyz",
-        "data.image_size=[32,32]",
-        "training.num_epochs=6",
-        "training.batch_size=200",
-        "training.lr=0.001",
-        "training.pretrain_iters=20",
-        "training.render_interval=3",
-        "training.checkpoint_interval=1",
-        "training.mesh_resolution=24",
-        "implicit_function.n_layers_distance=2",
-        "implicit_function.n_hidden_neurons_distance=32",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    a.extend(extra.iter().map(|s| s.to_string()));
-    a
-}
+use common::points::{nsr, scratch, small_args, sphere_cloud, summary};
+use std::path::Path;
+use std::process::Output;
 
 fn run(args: &[String]) -> Output {
     nsr().args(args).output().unwrap()
-}
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("part_2_summary.json")).unwrap()).unwrap()
 }
 
 #[test]
@@ -123,53 +64,6 @@ fn points_trains_meshes_and_evaluates() {
     let e: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(e["reference_points"], 400);
     assert!(e["chamfer"]["chamfer"].as_f64().unwrap() > 0.0);
-    std::fs::remove_dir_all(dir).ok();
-}
-
-#[test]
-fn killed_runs_resume_from_their_last_checkpoint() {
-    let dir = scratch("kill");
-    sphere_cloud(&dir);
-    let ckpt = dir.join("checkpoints/points/checkpoint.json");
-    // Kill at three different moments after the first checkpoint exists; each time the checkpoint on disk must load
-    // and the next run must continue from it.
-    let mut last_epoch = 0;
-    for (k, wait_ms) in [37u64, 151, 263].into_iter().enumerate() {
-        let mut child = nsr()
-            .args(small_args(
-                &dir,
-                &["training.num_epochs=100000", "training.render_interval=0", "training.resume=true"],
-            ))
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let t0 = std::time::Instant::now();
-        while !ckpt.is_file() && t0.elapsed() < Duration::from_secs(60) {
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        std::thread::sleep(Duration::from_millis(wait_ms));
-        child.kill().unwrap(); // SIGKILL on Unix
-        let out = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        if k > 0 {
-            assert!(
-                err.contains(&format!("at epoch {last_epoch}")),
-                "run {k} did not resume from epoch {last_epoch}: {err}"
-            );
-        }
-        let sidecar: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ckpt).unwrap()).unwrap();
-        let epoch = sidecar["training"]["epoch"].as_u64().unwrap();
-        assert!(epoch >= last_epoch, "checkpoint went back from {last_epoch} to {epoch}");
-        last_epoch = epoch;
-    }
-    // A final resumed run finishes two more epochs and reports the total.
-    let target = last_epoch + 2;
-    let out = run(&small_args(&dir, &[&format!("training.num_epochs={target}"), "training.resume=true"]));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    assert!(err.contains("resuming from") && err.contains(&format!("at epoch {last_epoch}")), "{err}");
-    assert_eq!(summary(&dir)["epochs"], target);
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -1,5 +1,8 @@
 //! Helpers shared by the CLI tests.
 
+pub mod points;
+pub mod storm;
+
 use std::process::Output;
 
 /// Asserts a clean failure of `out` (from running `args`): exit code 2, one line on stderr containing every

@@ -35,6 +35,15 @@ pub enum Error {
         /// What was kept on disk, and what to do.
         kept: String,
     },
+    /// A checkpoint could not be written (a full disk, a folder that cannot be made); the one before it, if any,
+    /// is untouched.
+    #[error("checkpoint not saved: {source}; {kept}")]
+    Save {
+        /// What failed, naming the file.
+        source: crate::checkpoint::CheckpointError,
+        /// What was kept on disk, and what to do.
+        kept: String,
+    },
     /// Rendering or meshing failed.
     #[error(transparent)]
     Render(#[from] nsr_render::Error),

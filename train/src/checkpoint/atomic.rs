@@ -15,15 +15,22 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CheckpointError + '_ {
 /// Write `bytes` to `dir/name` so that, whenever the process dies, `dir/name` is either absent,
 /// its previous content, or all of `bytes`: write a temporary file in the same directory, flush it
 /// to disk, rename it over the target (atomic within one file system) and flush the directory.
+///
+/// A write that fails (a full disk, a file-size limit) names the target, not the temporary, and
+/// removes the temporary, so a run that cannot save leaves the folder as it found it.
 pub(crate) fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
     static SEQ: AtomicU64 = AtomicU64::new(0);
     let tmp = dir.join(format!("{TMP_PREFIX}{name}-{}-{}", std::process::id(), SEQ.fetch_add(1, Ordering::Relaxed)));
     let target = dir.join(name);
-    let mut f = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(io(&tmp))?;
-    f.write_all(bytes).map_err(io(&tmp))?;
-    f.sync_all().map_err(io(&tmp))?;
-    drop(f);
-    std::fs::rename(&tmp, &target).map_err(io(&target))?;
+    let written = OpenOptions::new().write(true).create_new(true).open(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(source) = written.and_then(|()| std::fs::rename(&tmp, &target)) {
+        // Best effort: the error that matters is the write's; debris is also swept by the next save.
+        std::fs::remove_file(&tmp).ok();
+        return Err(io(&target)(source));
+    }
     sync_dir(dir)
 }
 
@@ -55,5 +62,19 @@ mod tests {
         write_atomic(dir.path(), "f", b"two").unwrap();
         assert_eq!(std::fs::read(dir.path().join("f")).unwrap(), b"two");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_failed_write_names_the_target_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        write_atomic(dir.path(), "f", b"one").unwrap();
+        // A directory where the file should go: the rename fails whoever runs the test (root included).
+        std::fs::create_dir(dir.path().join("g")).unwrap();
+        std::fs::write(dir.path().join("g/inside"), b"x").unwrap();
+        let e = write_atomic(dir.path(), "g", b"two").unwrap_err().to_string();
+        assert!(e.starts_with(&dir.path().join("g").display().to_string()), "{e}");
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names.len(), 2, "only f and g remain: {names:?}");
+        assert_eq!(std::fs::read(dir.path().join("f")).unwrap(), b"one");
     }
 }

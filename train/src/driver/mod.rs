@@ -9,13 +9,14 @@
 //! end a checkpoint, the task's final outputs and the summary JSON. After every step the loss terms, the
 //! gradients and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the
 //! run with [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from
-//! it, so the last good checkpoint stays in place.
+//! it, so the last good checkpoint stays in place; a checkpoint that cannot be written ([`Error::Save`]) leaves it
+//! in place too.
 
 mod clock;
 
 use crate::checkpoint::{
-    Checkpoint, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params, param_tensors, restore_adam,
-    save_checkpoint,
+    Checkpoint, CheckpointError, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params,
+    param_tensors, restore_adam, save_checkpoint,
 };
 use crate::config::TrainingConfig;
 use crate::progress::Progress;
@@ -138,15 +139,10 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let diverged = |step: String, problem: String, saved_any: bool| Error::Diverged {
         step,
         problem,
-        kept: if saved_any {
-            format!(
-                "the last checkpoint in {} is kept (lower training.lr, then resume with training.resume=true)",
-                dir.display()
-            )
-        } else {
-            "no checkpoint was written before it (lower training.lr and run again)".into()
-        },
+        kept: kept(dir, saved_any, "lower training.lr"),
     };
+    let unsaved =
+        |source, saved_any| Error::Save { source, kept: kept(dir, saved_any, "free space or fix the folder") };
 
     if !pretrained {
         let mut pre = Adam::new(cfg.lr);
@@ -162,7 +158,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
         }
         pretrained = true;
-        save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+        save(dir, task, &adam, &rng, epoch, steps, pretrained).map_err(|e| unsaved(e, saved_any))?;
         saved_any = true;
     }
 
@@ -213,7 +209,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             break;
         }
         if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
-            save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+            save(dir, task, &adam, &rng, epoch, steps, pretrained).map_err(|e| unsaved(e, saved_any))?;
             saved_any = true;
         }
         if cfg.render_interval > 0 && epoch.is_multiple_of(cfg.render_interval) && epoch < cfg.num_epochs {
@@ -224,7 +220,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     }
     progress.finish();
     let seconds = clock.seconds();
-    save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+    save(dir, task, &adam, &rng, epoch, steps, pretrained).map_err(|e| unsaved(e, saved_any))?;
     let summary = Summary { epochs: epoch, steps, seconds, stopped_by_time, losses, timeline, outcome: task.finish()? };
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
     std::fs::write(&files.summary, json).map_err(|source| Error::Io { path: files.summary.clone(), source })?;
@@ -255,6 +251,16 @@ fn non_finite(terms: &[(&str, f32)], params: &ParamSet<f32>, check: Check) -> Op
     })
 }
 
+/// What a run that stops now leaves in `dir` (`saved_any`: whether it wrote a checkpoint there, or resumed from
+/// one), and what to do (`fix`) before going on.
+fn kept(dir: &Path, saved_any: bool, fix: &str) -> String {
+    if saved_any {
+        format!("the last checkpoint in {} is kept ({fix}, then resume with training.resume=true)", dir.display())
+    } else {
+        format!("no checkpoint was written before it ({fix} and run again)")
+    }
+}
+
 /// Writes the run's checkpoint.
 fn save<T: Task>(
     dir: &Path,
@@ -264,7 +270,7 @@ fn save<T: Task>(
     epoch: u64,
     steps: u64,
     pretrained: bool,
-) -> Result<()> {
+) -> Result<(), CheckpointError> {
     let (adam, moments) = adam_state(adam, task.params());
     let training = TrainingState { epoch, steps, pretrained, adam, moments, rng: rng.clone() };
     let ckpt = Checkpoint { task: task.describe(), weights: param_tensors(task.params()), training: Some(training) };

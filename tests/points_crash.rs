@@ -1,0 +1,110 @@
+//! Crash safety of `points` training: 50 SIGKILLs at seeded random moments, each followed by a resume, lose no
+//! checkpoint and no step, and the stormed run ends bit for bit where an uninterrupted one does; a checkpoint that
+//! cannot be written (a full disk, a folder that cannot exist) is a one-line error that leaves the last
+//! checkpoint as it was.
+
+mod common;
+
+use common::points::{checkpoints, nsr, scratch, small_args, sphere_cloud};
+use common::storm::{Storm, storm};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+#[test]
+fn fifty_kills_at_random_moments_lose_no_checkpoint_and_no_step() {
+    let dir = scratch("storm");
+    let t0 = Instant::now();
+    // Kill moments up to 150 ms: about 50 ms to start and resume, about 35 ms an epoch with its checkpoint (four
+    // fsyncs) on this machine's ext4, so kills land in the start, in steps and in checkpoint writes alike.
+    let s = Storm { kills: 50, seed: 16, max_delay: Duration::from_millis(150) };
+    let report = storm(Path::new(env!("CARGO_BIN_EXE_nsr")), &dir, &s, &[]);
+    eprintln!("{}\n({:.1} s)", report.table(), t0.elapsed().as_secs_f64());
+    assert!(report.mismatches.is_empty(), "{:#?}", report.mismatches);
+    assert_eq!(report.kills, 50);
+    // Not vacuous: the storm got somewhere, and resumed many times on the way.
+    assert!(report.epoch >= 5 && report.resumes >= 10, "{report:?}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+/// Every file of folder `dir` with its bytes, by name.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+        .collect();
+    files.sort();
+    files
+}
+
+/// Asserts that a run's stderr `err` ends in exactly one error line holding every needle, without a panic.
+fn one_error_line(err: &str, needles: &[&str]) {
+    let errors: Vec<_> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{err}");
+    assert_eq!(err.trim_end().lines().last(), Some(errors[0]), "the error ends the output: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(errors[0].contains(n), "`{n}` missing from {err}");
+    }
+}
+
+#[test]
+fn a_full_disk_is_one_line_and_keeps_the_last_checkpoint_byte_for_byte() {
+    let dir = scratch("full");
+    sphere_cloud(&dir);
+    // 8 x 8 previews and a 2 x 64 network: every file the resumed run writes before its first checkpoint (the
+    // cloud's GIF and PNG) is far smaller than the checkpoint's weight file (~24 KB), so a file-size limit between
+    // them fails exactly the checkpoint's write.
+    let args = |extra: &[&str]| {
+        let net =
+            ["data.image_size=[8,8]", "implicit_function.n_hidden_neurons_distance=64", "training.render_interval=0"];
+        small_args(&dir, &[&net[..], extra].concat())
+    };
+    let out = nsr().args(args(&["training.num_epochs=2"])).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ckpt = checkpoints(&dir);
+    let before = snapshot(&ckpt);
+    let size =
+        |pred: &dyn Fn(&str) -> bool| before.iter().filter(|(n, _)| pred(n)).map(|(_, b)| b.len()).max().unwrap();
+    let weights = size(&|n| n.starts_with("weights-"));
+    let small =
+        ["part_2_input.gif", "part_2_input.png"].map(|f| std::fs::metadata(dir.join(f)).unwrap().len() as usize);
+    let small = small.into_iter().max().unwrap();
+    assert!(2 * small < weights, "the fixture keeps the previews ({small} B) well below the weights ({weights} B)");
+    // RLIMIT_FSIZE stands in for a full disk: a write past it fails with EFBIG, for root too (permissions would not
+    // stop root), and with SIGXFSZ ignored it is an error return, not a signal. POSIX `ulimit -f` counts 512 bytes.
+    let blocks = (small + weights) / 2 / 512;
+    let limited = format!("trap '' XFSZ; ulimit -f {blocks}; exec \"$0\" \"$@\"");
+    let out = std::process::Command::new("sh")
+        .args(["-c", &limited, env!("CARGO_BIN_EXE_nsr")])
+        .args(args(&["training.num_epochs=4", "training.resume=true"]))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let ckpt_name = ckpt.display().to_string();
+    one_error_line(&err, &["checkpoint not saved", &ckpt_name, "File too large", "is kept"]);
+    assert!(snapshot(&ckpt) == before, "the last checkpoint is byte for byte as it was, and no debris is left");
+    // With room again the run resumes from it.
+    let out = nsr().args(args(&["training.num_epochs=4", "training.resume=true"])).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("at epoch 2\n"), "{err}");
+    assert_eq!(common::points::summary(&dir)["epochs"], 4);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_checkpoint_folder_that_cannot_exist_is_one_line() {
+    let dir = scratch("notdir");
+    sphere_cloud(&dir);
+    // A folder under a regular file cannot be made, whoever asks (root included).
+    std::fs::write(dir.join("file"), b"not a folder").unwrap();
+    let target = dir.join("file/checkpoints");
+    let set = format!("training.checkpoint_dir={}", target.display());
+    let args = small_args(&dir, &[&set, "training.render_interval=0"]);
+    let out = nsr().args(&args).output().unwrap();
+    let needles = ["checkpoint not saved", &target.display().to_string(), "no checkpoint was written"];
+    common::assert_one_line_error(&out, &args, &needles);
+    std::fs::remove_dir_all(dir).ok();
+}
