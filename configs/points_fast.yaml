@@ -41,6 +41,10 @@ training:
   max_seconds: null
   eval_at_seconds: []
   eval_every_steps: null
+  # A step whose eikonal term or gradient norm is health_factor times its median over the last health_window
+  # steps warns (stderr, the summary's warnings); the run goes on.
+  health_factor: 100.0
+  health_window: 50
   inter_weight: 0.1
   eikonal_weight: 0.02
   normal_weight: 0.0

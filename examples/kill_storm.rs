@@ -10,6 +10,8 @@
 
 #[path = "../tests/common/points.rs"]
 mod points;
+#[path = "../tests/common/runs.rs"]
+mod runs;
 #[path = "../tests/common/storm.rs"]
 mod storm;
 

@@ -5,15 +5,13 @@
 
 mod common;
 
+use common::images::{SIZE, dataset_args, training_args};
 use nsr_render::{Camera, Shading, TraceSettings, rainbow, trace};
 use nsr_sdf::Vec3;
 use nsr_sdf::primitives::Torus;
 use nsr_train::data::posed::{PosedDataset, PosedOptions};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-/// Views of the dataset: 8 training views (every 4th held out while training), 3 test views, 16x16.
-const SIZE: u32 = 16;
 
 fn nsr(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_nsr")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
@@ -37,22 +35,10 @@ fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
-/// A tiny image-training run of `config` on the dataset in `data`, into `out`; returns its checkpoint.
+/// A tiny image-training run (see [`training_args`]); returns its checkpoint.
 fn train(config: &str, data: &Path, out: &Path, network: &[&str]) -> PathBuf {
-    let data_dir = format!("data.data_dir={}", data.parent().unwrap().display());
-    let dataset = format!("data.dataset_path={}", data.file_name().unwrap().to_str().unwrap());
-    let mut args = vec!["--config-name", config, "--out", s(out), &data_dir, &dataset];
-    args.extend([
-        "data.image_size=[16,16]",
-        "data.holdout_every=4",
-        "training.num_epochs=1",
-        "training.batch_size=64",
-        "training.render_interval=0",
-        "training.pretrain_iters=0",
-        "sampler.n_pts_per_ray=16",
-    ]);
-    args.extend(network);
-    ok(&args);
+    let args = training_args(config, data, out, network);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
     out.join("checkpoints/images")
 }
 
@@ -61,11 +47,7 @@ fn dataset_training_render_and_eval() {
     let root = std::env::temp_dir().join(format!("nsr-images-cli-{}", std::process::id()));
     std::fs::remove_dir_all(&root).ok();
     let data = root.join("torus");
-    let size = SIZE.to_string();
-    let out = ok(&["dataset", "--config-name", "torus", "--out", s(&data), "--views", "8", "--test-views", "3"]
-        .into_iter()
-        .chain(["--size", &size, &size])
-        .collect::<Vec<_>>());
+    let out = ok(&dataset_args(&data).iter().map(String::as_str).collect::<Vec<_>>());
     assert!(out.contains("wrote 8 training and 3 test views of 16x16"), "{out}");
     check_dataset(&data);
 

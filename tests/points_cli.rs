@@ -1,6 +1,6 @@
 //! The `points` job end to end on a small synthetic cloud (no data download): training writes the GIFs, mesh,
 //! summary and checkpoints; `nsr mesh` and `nsr eval` read the checkpoint; bad input is one line with exit code 2;
-//! a diverging run stops with exit code 3. Killed and failing runs are `points_crash.rs`'s.
+//! a diverging run stops with exit code 3; a loss spike warns and the run goes on. Killed and failing runs are `points_crash.rs`'s.
 
 mod common;
 
@@ -97,6 +97,8 @@ fn bad_clouds_and_settings_are_one_line_errors() {
     fails_with(&with(&["training.lr=-1"]), &["training.lr", "> 0"]);
     fails_with(&with(&["training.bounds=[[1,0,0],[0,1,1]]"]), &["training.bounds"]);
     fails_with(&with(&["training.max_seconds=0"]), &["training.max_seconds"]);
+    fails_with(&with(&["training.health_factor=1"]), &["training.health_factor", "> 1"]);
+    fails_with(&with(&["training.health_window=0"]), &["training.health_window", ">= 1"]);
     fails_with(&with(&["implicit_function.append_distance=[9]"]), &["append_distance"]);
     fails_with(&with(&["+training.epochs=3"]), &["unknown field `epochs`"]);
     let nope = dir.join("nope");
@@ -152,4 +154,46 @@ fn a_diverging_run_stops_with_exit_code_3_and_keeps_its_last_checkpoint() {
     assert!(err.contains("training diverged at pretraining step") && err.contains("no checkpoint"), "{err}");
     std::fs::remove_dir_all(dir).ok();
     std::fs::remove_dir_all(fresh).ok();
+}
+
+#[test]
+fn a_loss_spike_warns_and_the_run_goes_on() {
+    let dir = scratch("spike");
+    sphere_cloud(&dir);
+    let args = |extra: &[&str]| {
+        small_args(&dir, &[&["training.render_interval=0", "training.checkpoint_interval=0"][..], extra].concat())
+    };
+    // 40 epochs of 2 steps: past the monitor's 50-step warm-up, and a normal run warns of nothing.
+    let out = run(&args(&["training.num_epochs=40"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("warning"), "{err}");
+    let s = summary(&dir);
+    assert_eq!((s["warnings"].as_array().unwrap().len(), s["curve"].as_array().unwrap().len()), (0, 40), "{s}");
+    // Two epochs resumed at a learning rate of 1 (1000x): Adam moves every weight by about 1 a step, so the second
+    // step's eikonal term and gradient norm are hundreds of times their medians (measured: ~435x and ~480x).
+    let out = run(&args(&["training.num_epochs=42", "training.resume=true", "training.lr=1"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the spike does not stop the run: {err}");
+    for term in ["eikonal", "gradient_norm"] {
+        let line = err.lines().find(|l| l.starts_with("warning: step") && l.contains(term));
+        assert!(line.is_some_and(|l| l.contains("training goes on")), "no `{term}` warning: {err}");
+    }
+    let warnings = summary(&dir)["warnings"].clone();
+    let list = warnings.as_array().unwrap();
+    assert_eq!(list.len(), 2, "one line per series: {warnings}");
+    for w in list {
+        let (step, ratio) = (w["step"].as_u64().unwrap(), w["ratio"].as_f64().unwrap());
+        assert!(step > 80 && ratio >= 100.0, "{w}");
+        assert!((ratio - w["value"].as_f64().unwrap() / w["median"].as_f64().unwrap()).abs() < 1e-3 * ratio, "{w}");
+    }
+    // Back at the normal rate the run goes on to its end, finite (a checkpoint holds only finite values) and
+    // keeping the warnings of the whole run.
+    let out = run(&args(&["training.num_epochs=46", "training.resume=true"]));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = summary(&dir);
+    assert_eq!((s["epochs"].as_u64(), s["curve"].as_array().unwrap().len()), (Some(46), 46));
+    assert_eq!(s["warnings"], warnings);
+    assert!(s["losses"]["total"].as_f64().unwrap().is_finite());
+    nsr_train::checkpoint::load_checkpoint(&common::points::checkpoints(&dir)).expect("finite, loadable");
+    std::fs::remove_dir_all(dir).ok();
 }

@@ -1,6 +1,9 @@
-//! Helpers shared by the CLI tests.
+//! Helpers shared by the CLI tests (each test binary uses a part of them).
+#![allow(dead_code)]
 
+pub mod images;
 pub mod points;
+pub mod runs;
 pub mod storm;
 
 use std::process::Output;

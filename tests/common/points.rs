@@ -1,8 +1,8 @@
-//! The `points` job's fixtures: a tiny sphere cloud, the smallest settings that run every stage, and a bitwise
-//! comparison of two finished runs. Shared by the CLI tests and `examples/kill_storm.rs`; each uses a part of it.
+//! The `points` job's fixtures: a tiny sphere cloud and the smallest settings that run every stage. Shared by the
+//! CLI tests and `examples/kill_storm.rs`; each uses a part of it.
 #![allow(dead_code)]
 
-use nsr_train::checkpoint::{TensorMap, load_checkpoint};
+use super::runs::RunFiles;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -78,57 +78,12 @@ pub fn checkpoints(dir: &Path) -> PathBuf {
     dir.join("checkpoints/points")
 }
 
+/// The checkpoint folder and summary of a run written to `dir`.
+pub fn run_files(dir: &Path) -> RunFiles {
+    RunFiles { checkpoints: checkpoints(dir), summary: dir.join("part_2_summary.json") }
+}
+
 /// The summary JSON of a run written to `dir`.
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("part_2_summary.json")).unwrap()).unwrap()
-}
-
-/// Every way the finished runs in `a` and `b` differ, bit for bit: the checkpoint's weights, Adam's moments and
-/// scalars, the generator, epoch and step counts, and the summary's loss terms and loss curve. Empty when they
-/// are the same run.
-pub fn differences(a: &Path, b: &Path) -> Vec<String> {
-    let load = |dir: &Path| load_checkpoint(&checkpoints(dir)).unwrap_or_else(|e| panic!("{e}"));
-    let (ca, cb) = (load(a), load(b));
-    let mut out = Vec::new();
-    tensor_differences("weights", &ca.weights, &cb.weights, &mut out);
-    match (&ca.training, &cb.training) {
-        (Some(ta), Some(tb)) => {
-            tensor_differences("moments", &ta.moments, &tb.moments, &mut out);
-            for (what, same) in [
-                ("epoch", ta.epoch == tb.epoch),
-                ("steps", ta.steps == tb.steps),
-                ("adam", ta.adam == tb.adam),
-                ("rng", ta.rng == tb.rng),
-            ] {
-                if !same {
-                    out.push(format!("checkpoint {what}: {ta:?} against {tb:?}").chars().take(300).collect());
-                }
-            }
-        }
-        _ => out.push("a checkpoint without training state".into()),
-    }
-    let (sa, sb) = (summary(a), summary(b));
-    for key in ["epochs", "steps", "losses", "curve"] {
-        // serde_json writes an f32 as the shortest decimal that reads back to it: equal numbers are equal bits.
-        if sa[key] != sb[key] {
-            out.push(format!("summary `{key}`: {} against {}", sa[key], sb[key]).chars().take(300).collect());
-        }
-    }
-    out
-}
-
-/// Tensors of `a` and `b` whose names, shapes or bits differ, pushed to `out` as `what` `name`.
-fn tensor_differences(what: &str, a: &TensorMap, b: &TensorMap, out: &mut Vec<String>) {
-    if a.keys().ne(b.keys()) {
-        out.push(format!("{what}: names {:?} against {:?}", a.keys(), b.keys()));
-        return;
-    }
-    for (name, (shape, data)) in a {
-        let (shape_b, data_b) = &b[name];
-        let bits = |d: &[f32]| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        if shape != shape_b || bits(data) != bits(data_b) {
-            let n = data.iter().zip(data_b).filter(|(x, y)| x.to_bits() != y.to_bits()).count();
-            out.push(format!("{what} `{name}`: {n} of {} values differ", data.len()));
-        }
-    }
 }

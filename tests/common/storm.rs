@@ -5,7 +5,8 @@
 //! and `examples/kill_storm.rs` (as many as asked, release).
 #![allow(dead_code)]
 
-use super::points::{SMALL_STEPS_PER_EPOCH, checkpoints, command, differences, small_args, sphere_cloud};
+use super::points::{SMALL_STEPS_PER_EPOCH, checkpoints, command, run_files, small_args, sphere_cloud};
+use super::runs::differences;
 use nsr_train::checkpoint::{SIDECAR, has_checkpoint, load_checkpoint};
 use nsr_train::points::load_field;
 use rand::{Rng, SeedableRng};
@@ -144,7 +145,9 @@ pub fn storm(bin: &Path, dir: &Path, storm: &Storm, extra: &[&str]) -> Report {
             return report;
         }
     }
-    report.mismatches.extend(differences(&run, &reference).into_iter().map(|d| format!("at the end: {d}")));
+    report
+        .mismatches
+        .extend(differences(&run_files(&run), &run_files(&reference)).into_iter().map(|d| format!("at the end: {d}")));
     report
 }
 

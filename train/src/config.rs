@@ -65,6 +65,13 @@ pub struct TrainingConfig {
     /// Use the generic tape even where the fused step applies (for comparisons).
     #[serde(default)]
     pub force_tape: bool,
+    /// Warn (stderr and the summary's `warnings`) when the eikonal term or the gradient norm is this many times its
+    /// median over the last `health_window` steps: a spike is worth a line, not the end of the run.
+    #[serde(default = "hundred")]
+    pub health_factor: f32,
+    /// Steps in that median's window; nothing is judged before the window is full (the start of training).
+    #[serde(default = "fifty")]
+    pub health_window: u64,
 }
 
 fn fifty() -> u64 {
@@ -72,6 +79,9 @@ fn fifty() -> u64 {
 }
 fn one() -> f32 {
     1.0
+}
+fn hundred() -> f32 {
+    100.0
 }
 fn default_init() -> Init {
     Init::Default
@@ -116,6 +126,12 @@ impl TrainingConfig {
         }
         if let Some(s) = self.eval_at_seconds.iter().find(|s| !(s.is_finite() && **s >= 0.0)) {
             return bad("eval_at_seconds", format!("seconds >= 0, got {s}"));
+        }
+        if !(self.health_factor.is_finite() && self.health_factor > 1.0) {
+            return bad("health_factor", format!("a finite number > 1, got {}", self.health_factor));
+        }
+        if self.health_window == 0 {
+            return bad("health_window", "an integer >= 1".into());
         }
         if self.eval_every_steps == Some(0) {
             return bad("eval_every_steps", "an integer >= 1".into());

@@ -7,6 +7,7 @@ use nsr_train::RunRng;
 use nsr_train::checkpoint::{
     AdamState, Checkpoint, CheckpointError, SIDECAR, TensorMap, TrainingState, load_checkpoint, save_checkpoint,
 };
+use nsr_train::driver::{Health, Watch};
 use rand::SeedableRng;
 use serde_json::json;
 
@@ -28,8 +29,27 @@ fn ckpt(epoch: u64, big: bool) -> Checkpoint {
     Checkpoint {
         task: json!({"seed": 7, "training": {"lr": 1e-4}}),
         weights,
-        training: Some(TrainingState { epoch, steps: epoch * 10, pretrained: epoch > 2, adam, moments, rng }),
+        training: Some(TrainingState {
+            epoch,
+            steps: epoch * 10,
+            pretrained: epoch > 2,
+            adam,
+            moments,
+            rng,
+            curve: (0..epoch).map(|e| 1.0 / (e + 1) as f32).collect(),
+            health: health(epoch),
+        }),
     }
+}
+
+/// A spike monitor that has seen `epoch` spikes after a full window.
+fn health(epoch: u64) -> Health {
+    let mut h = Health::default();
+    let watch = Watch { window: 4, factor: 100.0 };
+    for k in 0..4 + 5 * epoch {
+        h.observe(watch, k, "eikonal", if k >= 4 && k % 5 == 4 { 1e3 } else { 0.5 });
+    }
+    h
 }
 
 /// A loaded checkpoint is exactly the one written for its epoch.
@@ -180,7 +200,10 @@ fn as_version_1(dir: &Path, optimizer_state: serde_json::Value) {
 #[test]
 fn version_1_sidecars_are_converted() {
     let dir = tempfile::tempdir().unwrap();
-    let original = ckpt(4, false);
+    let mut original = ckpt(4, false);
+    // Version 1 kept no loss curve and no spike monitor.
+    let t = original.training.as_mut().unwrap();
+    (t.curve, t.health) = (Vec::new(), Health::default());
     save_checkpoint(dir.path(), &original).unwrap();
     as_version_1(dir.path(), json!({"adam_steps": 40, "lr": 1e-4, "steps_total": 40}));
     // Version 1 stored no betas or eps: its Adam always ran with the defaults, which the conversion fills in.
@@ -190,6 +213,22 @@ fn version_1_sidecars_are_converted() {
     let export = load_checkpoint(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bunny_points")).unwrap();
     assert!(export.training.is_none() && export.weights.contains_key("layers.6.bias"));
     assert!(export.task.get("pretrained").is_none(), "the flag moved out of the task's description");
+}
+
+#[test]
+fn version_2_sidecars_from_before_the_curve_and_the_monitor_load_with_empty_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut original = ckpt(3, false);
+    assert_eq!(original.training.as_ref().unwrap().health.warnings.len(), 3, "the fixture has spikes");
+    save_checkpoint(dir.path(), &original).unwrap();
+    edit_sidecar(dir.path(), |v| {
+        for key in ["curve", "health"] {
+            v["training"].as_object_mut().unwrap().remove(key).expect("the sidecar keeps it");
+        }
+    });
+    let t = original.training.as_mut().unwrap();
+    (t.curve, t.health) = (Vec::new(), Health::default());
+    assert_eq!(load_checkpoint(dir.path()).unwrap(), original);
 }
 
 #[test]

@@ -61,6 +61,8 @@ pub(super) fn load_v1(
             adam,
             moments: read(&s.optimizer)?,
             rng,
+            curve: Vec::new(),
+            health: Default::default(),
         })
     };
     Ok(Checkpoint { task, weights: read(&s.weights)?, training })

@@ -4,6 +4,7 @@
 
 use super::TensorMap;
 use crate::RunRng;
+use crate::driver::Health;
 use serde::{Deserialize, Serialize};
 
 /// Everything a run needs to continue exactly where it stopped.
@@ -21,6 +22,10 @@ pub struct TrainingState {
     pub moments: TensorMap,
     /// The run's generator, as it stood.
     pub rng: RunRng,
+    /// The mean total loss of every epoch so far (the summary's `curve`), so a resumed run reports the whole curve.
+    pub curve: Vec<f32>,
+    /// The spike monitor's windows and warnings, so a resumed run warns where an uninterrupted one would.
+    pub health: Health,
 }
 
 /// Adam's scalars (its moments are tensors, stored beside the weights).
@@ -49,4 +54,10 @@ pub(super) struct TrainingRecord {
     pub adam: AdamState,
     pub moments: super::store::FileRef,
     pub rng: RunRng,
+    /// Absent in sidecars written before the curve was kept: an empty curve.
+    #[serde(default)]
+    pub curve: Vec<f32>,
+    /// Absent in sidecars written before the monitor: empty windows (a fresh warm-up).
+    #[serde(default)]
+    pub health: Health,
 }

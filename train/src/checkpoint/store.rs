@@ -96,6 +96,8 @@ pub fn save_checkpoint(dir: &Path, ckpt: &Checkpoint) -> Result<PathBuf> {
                 adam: t.adam,
                 moments,
                 rng: t.rng.clone(),
+                curve: t.curve.clone(),
+                health: t.health.clone(),
             })
         }
         None => None,
@@ -155,6 +157,8 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
             adam: t.adam,
             moments: read(&t.moments)?,
             rng: t.rng,
+            curve: t.curve,
+            health: t.health,
         }),
         None => None,
     };

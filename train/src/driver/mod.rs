@@ -10,9 +10,12 @@
 //! gradients and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the
 //! run with [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from
 //! it, so the last good checkpoint stays in place; a checkpoint that cannot be written ([`Error::Save`]) leaves it
-//! in place too.
+//! in place too. A finite spike of the eikonal term or the gradient norm only warns ([`Health`]). The summary's
+//! `curve` (each epoch's mean loss) and `warnings` cover the whole run: both are checkpointed with the generator,
+//! so a resumed run reports what an uninterrupted one would.
 
 mod clock;
+mod health;
 
 use crate::checkpoint::{
     Checkpoint, CheckpointError, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params,
@@ -22,6 +25,7 @@ use crate::config::TrainingConfig;
 use crate::progress::Progress;
 use crate::{Error, Result, RunRng};
 use clock::TrainingClock;
+pub use health::{Health, Warning, Watch};
 use nsr_autodiff::ParamSet;
 use nsr_autodiff::optim::Adam;
 use serde::Serialize;
@@ -86,6 +90,10 @@ pub struct Summary<L, E, O> {
     pub stopped_by_time: bool,
     /// The last step's losses (none when this process took no step, e.g. a resumed run already at its end).
     pub losses: Option<L>,
+    /// The mean total loss of each epoch, from the first (those of a run this one resumed included).
+    pub curve: Vec<f32>,
+    /// The spikes of the eikonal term and the gradient norm (see [`Health`]), from the first step.
+    pub warnings: Vec<Warning>,
     /// The measurements at `training.eval_at_seconds`.
     pub timeline: Vec<TimelinePoint<E>>,
     /// The task's final outputs.
@@ -123,6 +131,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut adam = Adam::new(cfg.lr);
     let (mut epoch, mut steps, mut pretrained) = (0u64, 0u64, cfg.pretrain_iters == 0);
     let mut saved_any = false;
+    let (mut curve, mut health) = (Vec::new(), Health::default());
     if cfg.resume && has_checkpoint(dir) {
         let ckpt = load_checkpoint(dir)?;
         task.check_resume(&ckpt.task, dir)?;
@@ -133,6 +142,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         load_params(task.params_mut(), &ckpt.weights, dir)?;
         adam = restore_adam(&state.adam, &state.moments, task.params(), dir)?;
         (epoch, steps, pretrained, rng) = (state.epoch, state.steps, state.pretrained, state.rng);
+        (curve, health) = (state.curve, state.health);
         saved_any = true;
         eprintln!("resuming from {} at epoch {epoch}", dir.display());
     }
@@ -158,7 +168,8 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
         }
         pretrained = true;
-        save(dir, task, &adam, &rng, epoch, steps, pretrained).map_err(|e| unsaved(e, saved_any))?;
+        let at = Position { epoch, steps, pretrained, curve: &curve, health: &health };
+        save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
         saved_any = true;
     }
 
@@ -170,14 +181,25 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut progress = Progress::new(task.name(), epoch, cfg.num_epochs, steps);
     let mut losses: Option<T::Losses> = None;
     let mut stopped_by_time = false;
+    let watch = Watch { window: cfg.health_window as usize, factor: cfg.health_factor };
     while epoch < cfg.num_epochs {
         adam.lr = cfg.lr_at(epoch);
+        let mut epoch_loss = (0.0f64, 0u32);
         for _ in 0..task.begin_epoch(&mut rng) {
             let l = task.step(&mut rng);
             let at = || format!("step {}", steps + 1);
-            if let Some(problem) = non_finite(&l.terms(), task.params(), Check::Gradients) {
+            let terms = l.terms();
+            if let Some(problem) = non_finite(&terms, task.params(), Check::Gradients) {
                 return Err(diverged(at(), problem, saved_any));
             }
+            // Spikes warn and training goes on (finite values only: the check above stops the rest).
+            let watched = terms.iter().filter(|(name, _)| *name == "eikonal").copied();
+            for (term, value) in watched.chain([("gradient_norm", grad_norm(task.params()))]) {
+                if let Some(w) = health.observe(watch, steps + 1, term, value) {
+                    progress.println(&w.to_string());
+                }
+            }
+            epoch_loss = (epoch_loss.0 + l.total() as f64, epoch_loss.1 + 1);
             adam.step(task.params_mut());
             if let Some(problem) = non_finite(&[], task.params(), Check::Values) {
                 return Err(diverged(at(), problem, saved_any));
@@ -205,11 +227,15 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
         }
         epoch += 1;
+        if epoch_loss.1 > 0 {
+            curve.push((epoch_loss.0 / epoch_loss.1 as f64) as f32);
+        }
         if stopped_by_time {
             break;
         }
         if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
-            save(dir, task, &adam, &rng, epoch, steps, pretrained).map_err(|e| unsaved(e, saved_any))?;
+            let at = Position { epoch, steps, pretrained, curve: &curve, health: &health };
+            save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
             saved_any = true;
         }
         if cfg.render_interval > 0 && epoch.is_multiple_of(cfg.render_interval) && epoch < cfg.num_epochs {
@@ -220,8 +246,12 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     }
     progress.finish();
     let seconds = clock.seconds();
-    save(dir, task, &adam, &rng, epoch, steps, pretrained).map_err(|e| unsaved(e, saved_any))?;
-    let summary = Summary { epochs: epoch, steps, seconds, stopped_by_time, losses, timeline, outcome: task.finish()? };
+    let at = Position { epoch, steps, pretrained, curve: &curve, health: &health };
+    save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
+    let warnings = health.warnings.clone();
+    let outcome = task.finish()?;
+    let summary =
+        Summary { epochs: epoch, steps, seconds, stopped_by_time, losses, curve, warnings, timeline, outcome };
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
     std::fs::write(&files.summary, json).map_err(|source| Error::Io { path: files.summary.clone(), source })?;
     Ok(summary)
@@ -261,19 +291,34 @@ fn kept(dir: &Path, saved_any: bool, fix: &str) -> String {
     }
 }
 
-/// Writes the run's checkpoint.
-fn save<T: Task>(
-    dir: &Path,
-    task: &T,
-    adam: &Adam<f32>,
-    rng: &RunRng,
+/// Where training stands, as a checkpoint records it besides the parameters, the optimiser and the generator.
+struct Position<'a> {
     epoch: u64,
     steps: u64,
     pretrained: bool,
-) -> Result<(), CheckpointError> {
+    curve: &'a [f32],
+    health: &'a Health,
+}
+
+/// Writes the run's checkpoint.
+fn save<T: Task>(dir: &Path, task: &T, adam: &Adam<f32>, rng: &RunRng, at: &Position) -> Result<(), CheckpointError> {
     let (adam, moments) = adam_state(adam, task.params());
-    let training = TrainingState { epoch, steps, pretrained, adam, moments, rng: rng.clone() };
+    let training = TrainingState {
+        epoch: at.epoch,
+        steps: at.steps,
+        pretrained: at.pretrained,
+        adam,
+        moments,
+        rng: rng.clone(),
+        curve: at.curve.to_vec(),
+        health: at.health.clone(),
+    };
     let ckpt = Checkpoint { task: task.describe(), weights: param_tensors(task.params()), training: Some(training) };
     save_checkpoint(dir, &ckpt)?;
     Ok(())
+}
+
+/// The Euclidean norm of all the parameters' gradients together (summed in f64: a norm, not a race with rounding).
+fn grad_norm(params: &ParamSet<f32>) -> f32 {
+    params.iter().flat_map(|p| p.grad().iter()).map(|&g| g as f64 * g as f64).sum::<f64>().sqrt() as f32
 }

@@ -1,0 +1,89 @@
+//! Determinism: the same seed and thread count (`RAYON_NUM_THREADS`; the CLI sets none, so rayon's default of one
+//! thread per core otherwise) give bit-identical checkpoint files, loss curves and summaries, for `points` and for
+//! VolSDF image training. Another thread count splits the fused step's rows into other parts, whose gradient
+//! partials are added in another order, so its bits differ (the curves agree to rounding); the tape path does not
+//! depend on the thread count at all.
+
+mod common;
+
+use common::points::{nsr, scratch, small_args, sphere_cloud};
+use common::runs::{RunFiles, differences};
+use common::{images, points};
+
+/// Runs `nsr args` on `threads` rayon threads; panics with its stderr unless it succeeds.
+fn run_on(threads: usize, args: &[String]) {
+    let out = nsr().env("RAYON_NUM_THREADS", threads.to_string()).args(args).output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// The summary's `curve` of run `r`.
+fn curve(r: &RunFiles) -> Vec<f32> {
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&r.summary).unwrap()).unwrap();
+    serde_json::from_value(s["curve"].clone()).unwrap()
+}
+
+/// Asserts curves `a` and `b` agree to `rel`, relative to each value.
+fn close(a: &[f32], b: &[f32], rel: f32) {
+    assert_eq!(a.len(), b.len());
+    for (e, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!((x - y).abs() <= rel * x.abs().max(y.abs()), "epoch {}: {x} against {y}", e + 1);
+    }
+}
+
+#[test]
+fn points_runs_repeat_bit_for_bit_on_the_same_threads() {
+    let dir = scratch("determinism");
+    let runs: Vec<(usize, std::path::PathBuf)> =
+        [(1, "t1a"), (1, "t1b"), (2, "t2a"), (2, "t2b")].map(|(t, name)| (t, dir.join(name))).into();
+    for (threads, out) in &runs {
+        std::fs::create_dir_all(out).unwrap();
+        sphere_cloud(out);
+        // Ten epochs (20 steps), a checkpoint each and a render halfway: the whole driver, not just the steps.
+        run_on(*threads, &small_args(out, &["training.num_epochs=10", "training.render_interval=5"]));
+    }
+    let files: Vec<RunFiles> = runs.iter().map(|(_, d)| points::run_files(d)).collect();
+    assert_eq!(differences(&files[0], &files[1]), Vec::<String>::new(), "1 thread, twice");
+    assert_eq!(differences(&files[2], &files[3]), Vec::<String>::new(), "2 threads, twice");
+    assert_eq!(curve(&files[0]).len(), 10);
+    // 1 against 2 threads: the fused step's parts (2 a thread, at least 128 rows each) are 2 against 4 for 400
+    // rows, so each weight gradient is a sum of f32 partials in another grouping (a relative change of order
+    // 1e-7 a step); over 20 Adam steps of a smooth fit that stays far below 1e-3 of the loss.
+    let d = differences(&files[0], &files[2]);
+    eprintln!("1 against 2 threads: {}", if d.is_empty() { "bit for bit".into() } else { d.join("; ") });
+    close(&curve(&files[0]), &curve(&files[2]), 1e-3);
+    // The tape path's GEMMs split the output rows, never a sum, so it is the same on any thread count: the fused
+    // step's grouping is the one thing threads change.
+    let tape = [(1, "tape1"), (2, "tape2")].map(|(threads, name)| {
+        let out = dir.join(name);
+        std::fs::create_dir_all(&out).unwrap();
+        sphere_cloud(&out);
+        let set = ["training.num_epochs=10", "training.render_interval=0", "training.force_tape=true"];
+        run_on(threads, &small_args(&out, &set));
+        points::run_files(&out)
+    });
+    assert_eq!(differences(&tape[0], &tape[1]), Vec::<String>::new(), "the tape on 1 and 2 threads");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn volsdf_runs_repeat_bit_for_bit_on_the_same_threads() {
+    let root = scratch("determinism-images");
+    let data = root.join("torus");
+    run_on(2, &images::dataset_args(&data));
+    let net = [
+        "training.num_epochs=3",
+        "training.init={type: geometric, radius: 1.0}",
+        "training.mesh_resolution=16",
+        "implicit_function.n_layers_distance=2",
+        "implicit_function.n_hidden_neurons_distance=16",
+        "implicit_function.n_hidden_neurons_color=16",
+    ];
+    let outs = ["a", "b"].map(|n| root.join(n));
+    for out in &outs {
+        run_on(2, &images::training_args("volsdf", &data, out, &net));
+    }
+    let [a, b] = outs.map(|o| images::run_files(&o));
+    assert_eq!(differences(&a, &b), Vec::<String>::new());
+    assert_eq!(curve(&a).len(), 3);
+    std::fs::remove_dir_all(root).ok();
+}
