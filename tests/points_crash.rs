@@ -1,11 +1,12 @@
 //! Crash safety of `points` training: 50 SIGKILLs at seeded random moments, each followed by a resume, lose no
-//! checkpoint and no step, and the stormed run ends bit for bit where an uninterrupted one does; a checkpoint that
-//! cannot be written (a full disk, a folder that cannot exist) is a one-line error that leaves the last
-//! checkpoint as it was.
+//! checkpoint and no step, and the stormed run ends bit for bit where an uninterrupted one does; so do runs that
+//! `training.max_seconds` stops part way through an epoch; a checkpoint that cannot be written (a full disk, a
+//! folder that cannot exist) is a one-line error that leaves the last checkpoint as it was.
 
 mod common;
 
-use common::points::{checkpoints, nsr, scratch, small_args, sphere_cloud};
+use common::points::{checkpoints, nsr, run_files, scratch, small_args, sphere_cloud, summary};
+use common::runs::differences;
 use common::storm::{Storm, storm};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -23,6 +24,34 @@ fn fifty_kills_at_random_moments_lose_no_checkpoint_and_no_step() {
     assert_eq!(report.kills, 50);
     // Not vacuous: the storm got somewhere, and resumed many times on the way.
     assert!(report.epoch >= 5 && report.resumes >= 10, "{report:?}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn runs_stopped_by_time_mid_epoch_resume_bit_for_bit() {
+    let dir = scratch("time");
+    let (stopped, whole) = (dir.join("stopped"), dir.join("whole"));
+    let args = |d: &Path, extra: &[&str]| small_args(d, &[&["training.render_interval=0"][..], extra].concat());
+    for d in [&stopped, &whole] {
+        std::fs::create_dir_all(d).unwrap();
+        sphere_cloud(d);
+    }
+    // A limit of 1 us stops each run after its first step: five runs stop after steps 1 to 5, three of them part
+    // way through an epoch of 2 steps (the first run also pretrains, outside the limit's clock).
+    for k in 1..=5u64 {
+        let out = nsr().args(args(&stopped, &["training.max_seconds=0.000001", "training.resume=true"])).output();
+        let out = out.unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let s = summary(&stopped);
+        assert_eq!((s["steps"].as_u64(), s["stopped_by_time"].as_bool()), (Some(k), Some(true)), "{s}");
+        assert_eq!(s["epochs"].as_u64(), Some(k / 2), "only whole epochs count: {s}");
+    }
+    let out = nsr().args(args(&stopped, &["training.num_epochs=6", "training.resume=true"])).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = nsr().args(args(&whole, &["training.num_epochs=6"])).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(differences(&run_files(&stopped), &run_files(&whole)), Vec::<String>::new());
+    assert_eq!(summary(&whole)["steps"], 12);
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -90,7 +119,7 @@ fn a_full_disk_is_one_line_and_keeps_the_last_checkpoint_byte_for_byte() {
     let out = nsr().args(args(&["training.num_epochs=4", "training.resume=true"])).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success() && err.contains("at epoch 2\n"), "{err}");
-    assert_eq!(common::points::summary(&dir)["epochs"], 4);
+    assert_eq!(summary(&dir)["epochs"], 4);
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -5,7 +5,8 @@ use std::time::{Duration, Instant};
 
 use nsr_train::RunRng;
 use nsr_train::checkpoint::{
-    AdamState, Checkpoint, CheckpointError, SIDECAR, TensorMap, TrainingState, load_checkpoint, save_checkpoint,
+    AdamState, Checkpoint, CheckpointError, PartialEpoch, SIDECAR, TensorMap, TrainingState, load_checkpoint,
+    save_checkpoint,
 };
 use nsr_train::driver::{Health, Watch};
 use rand::SeedableRng;
@@ -38,6 +39,12 @@ fn ckpt(epoch: u64, big: bool) -> Checkpoint {
             rng,
             curve: (0..epoch).map(|e| 1.0 / (e + 1) as f32).collect(),
             health: health(epoch),
+            in_epoch: (epoch % 2 == 1).then(|| PartialEpoch {
+                steps_left: 2,
+                task: json!([[3, 1], [4, 1]]),
+                loss_sum: 0.25 * epoch as f64,
+                loss_steps: 3,
+            }),
         }),
     }
 }
@@ -203,7 +210,7 @@ fn version_1_sidecars_are_converted() {
     let mut original = ckpt(4, false);
     // Version 1 kept no loss curve and no spike monitor.
     let t = original.training.as_mut().unwrap();
-    (t.curve, t.health) = (Vec::new(), Health::default());
+    (t.curve, t.health, t.in_epoch) = (Vec::new(), Health::default(), None);
     save_checkpoint(dir.path(), &original).unwrap();
     as_version_1(dir.path(), json!({"adam_steps": 40, "lr": 1e-4, "steps_total": 40}));
     // Version 1 stored no betas or eps: its Adam always ran with the defaults, which the conversion fills in.

@@ -63,6 +63,7 @@ pub(super) fn load_v1(
             rng,
             curve: Vec::new(),
             health: Default::default(),
+            in_epoch: None,
         })
     };
     Ok(Checkpoint { task, weights: read(&s.weights)?, training })

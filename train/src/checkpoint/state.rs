@@ -26,6 +26,23 @@ pub struct TrainingState {
     pub curve: Vec<f32>,
     /// The spike monitor's windows and warnings, so a resumed run warns where an uninterrupted one would.
     pub health: Health,
+    /// The epoch `training.max_seconds` interrupted (`epoch` counts the completed ones only), so a resumed run
+    /// finishes it with the same batches instead of starting the next.
+    pub in_epoch: Option<PartialEpoch>,
+}
+
+/// What is left of an epoch stopped part way.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartialEpoch {
+    /// Steps of the epoch still to take.
+    pub steps_left: usize,
+    /// The task's record of them (its remaining batches; null for a task whose epoch is only a count).
+    pub task: serde_json::Value,
+    /// The sum of the epoch's total losses so far, and their count (its entry of the curve goes on from them).
+    pub loss_sum: f64,
+    /// See `loss_sum`.
+    pub loss_steps: u32,
 }
 
 /// Adam's scalars (its moments are tensors, stored beside the weights).
@@ -60,4 +77,7 @@ pub(super) struct TrainingRecord {
     /// Absent in sidecars written before the monitor: empty windows (a fresh warm-up).
     #[serde(default)]
     pub health: Health,
+    /// Absent when the last epoch was complete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub in_epoch: Option<PartialEpoch>,
 }

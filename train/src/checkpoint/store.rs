@@ -98,6 +98,7 @@ pub fn save_checkpoint(dir: &Path, ckpt: &Checkpoint) -> Result<PathBuf> {
                 rng: t.rng.clone(),
                 curve: t.curve.clone(),
                 health: t.health.clone(),
+                in_epoch: t.in_epoch.clone(),
             })
         }
         None => None,
@@ -159,6 +160,7 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
             rng: t.rng,
             curve: t.curve,
             health: t.health,
+            in_epoch: t.in_epoch,
         }),
         None => None,
     };

@@ -18,7 +18,7 @@ mod clock;
 mod health;
 
 use crate::checkpoint::{
-    Checkpoint, CheckpointError, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params,
+    Checkpoint, CheckpointError, PartialEpoch, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params,
     param_tensors, restore_adam, save_checkpoint,
 };
 use crate::config::TrainingConfig;
@@ -53,6 +53,17 @@ pub trait Task {
     fn check_resume(&self, saved: &serde_json::Value, path: &Path) -> Result<()>;
     /// Starts an epoch: draws what the epoch needs from `rng` and returns its number of steps.
     fn begin_epoch(&mut self, rng: &mut RunRng) -> usize;
+    /// What the task holds of the rest of the current epoch (its remaining batches), for a checkpoint written part
+    /// way through one; null (the default) for a task whose epoch is only a count of steps.
+    fn epoch_rest(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    /// Continues an epoch from `rest` (what [`Task::epoch_rest`] returned, in the checkpoint at `path`) with
+    /// `steps_left` steps to go, instead of [`Task::begin_epoch`].
+    fn resume_epoch(&mut self, rest: &serde_json::Value, steps_left: usize, path: &Path) -> Result<()> {
+        let _ = (rest, steps_left, path);
+        Ok(())
+    }
     /// One optimisation step: a batch, the loss, and its gradients left in the parameters.
     fn step(&mut self, rng: &mut RunRng) -> Self::Losses;
     /// One step of pretraining (gradients in the parameters); returns its loss.
@@ -80,7 +91,8 @@ pub trait LossTerms: Serialize + Copy {
 /// What a finished run reports (written as the summary JSON).
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary<L, E, O> {
-    /// Epochs completed (including those of an earlier run that this one resumed).
+    /// Epochs completed (including those of an earlier run that this one resumed; one `training.max_seconds`
+    /// stopped part way is not, and a resumed run finishes it).
     pub epochs: u64,
     /// Optimisation steps taken, pretraining excluded.
     pub steps: u64,
@@ -131,7 +143,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut adam = Adam::new(cfg.lr);
     let (mut epoch, mut steps, mut pretrained) = (0u64, 0u64, cfg.pretrain_iters == 0);
     let mut saved_any = false;
-    let (mut curve, mut health) = (Vec::new(), Health::default());
+    let (mut curve, mut health, mut partial) = (Vec::new(), Health::default(), None);
     if cfg.resume && has_checkpoint(dir) {
         let ckpt = load_checkpoint(dir)?;
         task.check_resume(&ckpt.task, dir)?;
@@ -142,7 +154,10 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         load_params(task.params_mut(), &ckpt.weights, dir)?;
         adam = restore_adam(&state.adam, &state.moments, task.params(), dir)?;
         (epoch, steps, pretrained, rng) = (state.epoch, state.steps, state.pretrained, state.rng);
-        (curve, health) = (state.curve, state.health);
+        (curve, health, partial) = (state.curve, state.health, state.in_epoch);
+        if let Some(p) = &partial {
+            task.resume_epoch(&p.task, p.steps_left, dir)?;
+        }
         saved_any = true;
         eprintln!("resuming from {} at epoch {epoch}", dir.display());
     }
@@ -168,7 +183,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
         }
         pretrained = true;
-        let at = Position { epoch, steps, pretrained, curve: &curve, health: &health };
+        let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
         save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
         saved_any = true;
     }
@@ -184,8 +199,12 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let watch = Watch { window: cfg.health_window as usize, factor: cfg.health_factor };
     while epoch < cfg.num_epochs {
         adam.lr = cfg.lr_at(epoch);
-        let mut epoch_loss = (0.0f64, 0u32);
-        for _ in 0..task.begin_epoch(&mut rng) {
+        // A resumed epoch that a time limit stopped goes on where it stopped, with its batches and its loss so far.
+        let (todo, mut epoch_loss) = match partial.take() {
+            Some(p) => (p.steps_left, (p.loss_sum, p.loss_steps)),
+            None => (task.begin_epoch(&mut rng), (0.0f64, 0u32)),
+        };
+        for done in 1..=todo {
             let l = task.step(&mut rng);
             let at = || format!("step {}", steps + 1);
             let terms = l.terms();
@@ -223,8 +242,17 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
             if cfg.max_seconds.is_some_and(|s| clock.seconds() >= s) {
                 stopped_by_time = true;
+                if done < todo {
+                    let (loss_sum, loss_steps) = epoch_loss;
+                    let rest = task.epoch_rest();
+                    partial = Some(PartialEpoch { steps_left: todo - done, task: rest, loss_sum, loss_steps });
+                }
                 break;
             }
+        }
+        if partial.is_some() {
+            // Stopped part way: not a completed epoch (the final checkpoint records the rest).
+            break;
         }
         epoch += 1;
         if epoch_loss.1 > 0 {
@@ -234,7 +262,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             break;
         }
         if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
-            let at = Position { epoch, steps, pretrained, curve: &curve, health: &health };
+            let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
             save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
             saved_any = true;
         }
@@ -246,7 +274,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     }
     progress.finish();
     let seconds = clock.seconds();
-    let at = Position { epoch, steps, pretrained, curve: &curve, health: &health };
+    let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: partial };
     save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
     let warnings = health.warnings.clone();
     let outcome = task.finish()?;
@@ -298,6 +326,7 @@ struct Position<'a> {
     pretrained: bool,
     curve: &'a [f32],
     health: &'a Health,
+    in_epoch: Option<PartialEpoch>,
 }
 
 /// Writes the run's checkpoint.
@@ -312,6 +341,7 @@ fn save<T: Task>(dir: &Path, task: &T, adam: &Adam<f32>, rng: &RunRng, at: &Posi
         rng: rng.clone(),
         curve: at.curve.to_vec(),
         health: at.health.clone(),
+        in_epoch: at.in_epoch.clone(),
     };
     let ckpt = Checkpoint { task: task.describe(), weights: param_tensors(task.params()), training: Some(training) };
     save_checkpoint(dir, &ckpt)?;

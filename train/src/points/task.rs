@@ -231,6 +231,25 @@ impl Task for PointsTask {
         self.batches.len()
     }
 
+    fn epoch_rest(&self) -> serde_json::Value {
+        serde_json::to_value(&self.batches).expect("index lists serialise")
+    }
+
+    fn resume_epoch(&mut self, rest: &serde_json::Value, steps_left: usize, path: &Path) -> Result<()> {
+        let n = self.clouds.train.len();
+        let bad = |problem: String| Error::Incompatible { path: path.into(), problem };
+        let batches: Vec<Vec<u32>> =
+            serde_json::from_value(rest.clone()).map_err(|e| bad(format!("the interrupted epoch's batches: {e}")))?;
+        if batches.len() != steps_left || batches.iter().flatten().any(|&i| i as usize >= n) {
+            return Err(bad(format!(
+                "the interrupted epoch's {} batches do not fit its {steps_left} steps left over {n} training points",
+                batches.len()
+            )));
+        }
+        self.batches = batches;
+        Ok(())
+    }
+
     fn step(&mut self, rng: &mut RunRng) -> Losses {
         let idx = self.batches.pop().expect("begin_epoch drew this epoch's batches");
         let surface = gather(&self.clouds.train.points, &idx);
