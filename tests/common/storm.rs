@@ -20,7 +20,8 @@ pub struct Storm {
     pub kills: usize,
     /// Seed of the kill moments.
     pub seed: u64,
-    /// Kill moments are uniform in `0..=max_delay` after the start.
+    /// Kill moments are uniform in `0..=max_delay` after the start (doubled, up to 16 times, while five kills in a
+    /// row see no new checkpoint, so a slow or busy machine still makes progress).
     pub max_delay: Duration,
 }
 
@@ -72,7 +73,7 @@ pub fn storm(bin: &Path, dir: &Path, storm: &Storm, extra: &[&str]) -> Report {
     let mut last: Option<(u64, u64)> = None;
     // A huge epoch count: the storm never reaches the end (the count does not enter the training itself).
     let args = [small_args(&run, &["training.num_epochs=1000000", "training.render_interval=0"]), own(extra)].concat();
-    let max_ms = storm.max_delay.as_millis() as u64;
+    let (mut max_ms, mut stalled) = (storm.max_delay.as_millis() as u64, 0);
     let mut attempts = 0;
     while report.kills < storm.kills {
         attempts += 1;
@@ -103,6 +104,7 @@ pub fn storm(bin: &Path, dir: &Path, storm: &Storm, extra: &[&str]) -> Report {
             }
         }
         if !has_checkpoint(&ckpt) {
+            back_off(&mut max_ms, &mut stalled, false, storm);
             if last.is_some() {
                 report.mismatches.push(format!("kill {k}: the checkpoint vanished"));
             }
@@ -131,6 +133,7 @@ pub fn storm(bin: &Path, dir: &Path, storm: &Storm, extra: &[&str]) -> Report {
         if last.is_some_and(|(e, s)| epoch < e || steps < s) {
             report.mismatches.push(format!("kill {k}: the checkpoint went back from {last:?} to {:?}", (epoch, steps)));
         }
+        back_off(&mut max_ms, &mut stalled, last != Some((epoch, steps)), storm);
         last = Some((epoch, steps));
     }
     report.epoch = last.map_or(0, |(e, _)| e);
@@ -149,6 +152,15 @@ pub fn storm(bin: &Path, dir: &Path, storm: &Storm, extra: &[&str]) -> Report {
         .mismatches
         .extend(differences(&run_files(&run), &run_files(&reference)).into_iter().map(|d| format!("at the end: {d}")));
     report
+}
+
+/// Doubles the kill moments' range `max_ms` (up to 16 times the storm's) after five kills in a row without a new
+/// checkpoint (`progressed` says whether this one saw one; `stalled` counts them).
+fn back_off(max_ms: &mut u64, stalled: &mut usize, progressed: bool, storm: &Storm) {
+    *stalled = if progressed { 0 } else { *stalled + 1 };
+    if *stalled >= 5 && *max_ms < 16 * storm.max_delay.as_millis() as u64 {
+        (*max_ms, *stalled) = (2 * *max_ms, 0);
+    }
 }
 
 /// Whether checkpoint folder `dir` holds a file its sidecar does not name (a temporary or a tensor file of a write
