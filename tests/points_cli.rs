@@ -1,74 +1,15 @@
 //! The `points` job end to end on a small synthetic cloud (no data download): training writes the GIFs, mesh,
-//! summary and checkpoints; `nsr mesh` and `nsr eval` read the checkpoint; a run killed with SIGKILL at arbitrary
-//! moments resumes from its last checkpoint; bad input is one line with exit code 2.
+//! summary and checkpoints; `nsr mesh` and `nsr eval` read the checkpoint; bad input is one line with exit code 2;
+//! a diverging run stops with exit code 3; a loss spike warns and the run goes on. Killed and failing runs are `points_crash.rs`'s.
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::Duration;
-
-fn nsr() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_nsr"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("nsr-points-{name}-{}", std::process::id()));
-    std::fs::remove_dir_all(&dir).ok();
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// 800 points on a sphere of radius 0.6 (a Fibonacci lattice), as `.xyz`.
-fn sphere_cloud(dir: &Path) {
-    let n = 800;
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    let text: String = (0..n)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let r = (1.0 - y * y).sqrt();
-            let t = golden * i as f64;
-            format!("{} {} {}\n", 0.6 * r * t.cos() + 0.2, 0.6 * y, 0.6 * r * t.sin())
-        })
-        .collect();
-    std::fs::write(dir.join("sphere.xyz"), text).unwrap();
-}
-
-/// A small but complete run: every stage of the real pipeline on a tiny network.
-fn small_args(dir: &Path, extra: &[&str]) -> Vec<String> {
-    let mut a: Vec<String> = [
-        "--config-name",
-        "points",
-        "--out",
-        dir.to_str().unwrap(),
-        &format!("data.data_dir={}", dir.display()),
-        "data.point_cloud_path=sphere.xyz",
-        "data.image_size=[32,32]",
-        "training.num_epochs=6",
-        "training.batch_size=200",
-        "training.lr=0.001",
-        "training.pretrain_iters=20",
-        "training.render_interval=3",
-        "training.checkpoint_interval=1",
-        "training.mesh_resolution=24",
-        "implicit_function.n_layers_distance=2",
-        "implicit_function.n_hidden_neurons_distance=32",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    a.extend(extra.iter().map(|s| s.to_string()));
-    a
-}
+use common::points::{nsr, scratch, small_args, sphere_cloud, summary};
+use std::path::Path;
+use std::process::Output;
 
 fn run(args: &[String]) -> Output {
     nsr().args(args).output().unwrap()
-}
-
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("part_2_summary.json")).unwrap()).unwrap()
 }
 
 #[test]
@@ -126,53 +67,6 @@ fn points_trains_meshes_and_evaluates() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-#[test]
-fn killed_runs_resume_from_their_last_checkpoint() {
-    let dir = scratch("kill");
-    sphere_cloud(&dir);
-    let ckpt = dir.join("checkpoints/points/checkpoint.json");
-    // Kill at three different moments after the first checkpoint exists; each time the checkpoint on disk must load
-    // and the next run must continue from it.
-    let mut last_epoch = 0;
-    for (k, wait_ms) in [37u64, 151, 263].into_iter().enumerate() {
-        let mut child = nsr()
-            .args(small_args(
-                &dir,
-                &["training.num_epochs=100000", "training.render_interval=0", "training.resume=true"],
-            ))
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let t0 = std::time::Instant::now();
-        while !ckpt.is_file() && t0.elapsed() < Duration::from_secs(60) {
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        std::thread::sleep(Duration::from_millis(wait_ms));
-        child.kill().unwrap(); // SIGKILL on Unix
-        let out = child.wait_with_output().unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        if k > 0 {
-            assert!(
-                err.contains(&format!("at epoch {last_epoch}")),
-                "run {k} did not resume from epoch {last_epoch}: {err}"
-            );
-        }
-        let sidecar: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&ckpt).unwrap()).unwrap();
-        let epoch = sidecar["training"]["epoch"].as_u64().unwrap();
-        assert!(epoch >= last_epoch, "checkpoint went back from {last_epoch} to {epoch}");
-        last_epoch = epoch;
-    }
-    // A final resumed run finishes two more epochs and reports the total.
-    let target = last_epoch + 2;
-    let out = run(&small_args(&dir, &[&format!("training.num_epochs={target}"), "training.resume=true"]));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
-    assert!(err.contains("resuming from") && err.contains(&format!("at epoch {last_epoch}")), "{err}");
-    assert_eq!(summary(&dir)["epochs"], target);
-    std::fs::remove_dir_all(dir).ok();
-}
-
 /// Asserts that `nsr` with `args` fails cleanly with a one-line error holding every needle.
 fn fails_with(args: &[String], needles: &[&str]) {
     common::assert_one_line_error(&run(args), args, needles);
@@ -203,6 +97,8 @@ fn bad_clouds_and_settings_are_one_line_errors() {
     fails_with(&with(&["training.lr=-1"]), &["training.lr", "> 0"]);
     fails_with(&with(&["training.bounds=[[1,0,0],[0,1,1]]"]), &["training.bounds"]);
     fails_with(&with(&["training.max_seconds=0"]), &["training.max_seconds"]);
+    fails_with(&with(&["training.health_factor=1"]), &["training.health_factor", "> 1"]);
+    fails_with(&with(&["training.health_window=0"]), &["training.health_window", ">= 1"]);
     fails_with(&with(&["implicit_function.append_distance=[9]"]), &["append_distance"]);
     fails_with(&with(&["+training.epochs=3"]), &["unknown field `epochs`"]);
     let nope = dir.join("nope");
@@ -258,4 +154,46 @@ fn a_diverging_run_stops_with_exit_code_3_and_keeps_its_last_checkpoint() {
     assert!(err.contains("training diverged at pretraining step") && err.contains("no checkpoint"), "{err}");
     std::fs::remove_dir_all(dir).ok();
     std::fs::remove_dir_all(fresh).ok();
+}
+
+#[test]
+fn a_loss_spike_warns_and_the_run_goes_on() {
+    let dir = scratch("spike");
+    sphere_cloud(&dir);
+    let args = |extra: &[&str]| {
+        small_args(&dir, &[&["training.render_interval=0", "training.checkpoint_interval=0"][..], extra].concat())
+    };
+    // 40 epochs of 2 steps: past the monitor's 50-step warm-up, and a normal run warns of nothing.
+    let out = run(&args(&["training.num_epochs=40"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("warning"), "{err}");
+    let s = summary(&dir);
+    assert_eq!((s["warnings"].as_array().unwrap().len(), s["curve"].as_array().unwrap().len()), (0, 40), "{s}");
+    // Two epochs resumed at a learning rate of 1 (1000x): Adam moves every weight by about 1 a step, so the second
+    // step's eikonal term and gradient norm are hundreds of times their medians (measured: ~435x and ~480x).
+    let out = run(&args(&["training.num_epochs=42", "training.resume=true", "training.lr=1"]));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the spike does not stop the run: {err}");
+    for term in ["eikonal", "gradient_norm"] {
+        let line = err.lines().find(|l| l.starts_with("warning: step") && l.contains(term));
+        assert!(line.is_some_and(|l| l.contains("training goes on")), "no `{term}` warning: {err}");
+    }
+    let warnings = summary(&dir)["warnings"].clone();
+    let list = warnings.as_array().unwrap();
+    assert_eq!(list.len(), 2, "one line per series: {warnings}");
+    for w in list {
+        let (step, ratio) = (w["step"].as_u64().unwrap(), w["ratio"].as_f64().unwrap());
+        assert!(step > 80 && ratio >= 100.0, "{w}");
+        assert!((ratio - w["value"].as_f64().unwrap() / w["median"].as_f64().unwrap()).abs() < 1e-3 * ratio, "{w}");
+    }
+    // Back at the normal rate the run goes on to its end, finite (a checkpoint holds only finite values) and
+    // keeping the warnings of the whole run.
+    let out = run(&args(&["training.num_epochs=46", "training.resume=true"]));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = summary(&dir);
+    assert_eq!((s["epochs"].as_u64(), s["curve"].as_array().unwrap().len()), (Some(46), 46));
+    assert_eq!(s["warnings"], warnings);
+    assert!(s["losses"]["total"].as_f64().unwrap().is_finite());
+    nsr_train::checkpoint::load_checkpoint(&common::points::checkpoints(&dir)).expect("finite, loadable");
+    std::fs::remove_dir_all(dir).ok();
 }

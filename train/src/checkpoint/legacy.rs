@@ -61,6 +61,9 @@ pub(super) fn load_v1(
             adam,
             moments: read(&s.optimizer)?,
             rng,
+            curve: Vec::new(),
+            health: Default::default(),
+            in_epoch: None,
         })
     };
     Ok(Checkpoint { task, weights: read(&s.weights)?, training })

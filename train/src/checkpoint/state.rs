@@ -4,6 +4,7 @@
 
 use super::TensorMap;
 use crate::RunRng;
+use crate::driver::Health;
 use serde::{Deserialize, Serialize};
 
 /// Everything a run needs to continue exactly where it stopped.
@@ -21,6 +22,27 @@ pub struct TrainingState {
     pub moments: TensorMap,
     /// The run's generator, as it stood.
     pub rng: RunRng,
+    /// The mean total loss of every epoch so far (the summary's `curve`), so a resumed run reports the whole curve.
+    pub curve: Vec<f32>,
+    /// The spike monitor's windows and warnings, so a resumed run warns where an uninterrupted one would.
+    pub health: Health,
+    /// The epoch `training.max_seconds` interrupted (`epoch` counts the completed ones only), so a resumed run
+    /// finishes it with the same batches instead of starting the next.
+    pub in_epoch: Option<PartialEpoch>,
+}
+
+/// What is left of an epoch stopped part way.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartialEpoch {
+    /// Steps of the epoch still to take.
+    pub steps_left: usize,
+    /// The task's record of them (its remaining batches; null for a task whose epoch is only a count).
+    pub task: serde_json::Value,
+    /// The sum of the epoch's total losses so far, and their count (its entry of the curve goes on from them).
+    pub loss_sum: f64,
+    /// See `loss_sum`.
+    pub loss_steps: u32,
 }
 
 /// Adam's scalars (its moments are tensors, stored beside the weights).
@@ -49,4 +71,13 @@ pub(super) struct TrainingRecord {
     pub adam: AdamState,
     pub moments: super::store::FileRef,
     pub rng: RunRng,
+    /// Absent in sidecars written before the curve was kept: an empty curve.
+    #[serde(default)]
+    pub curve: Vec<f32>,
+    /// Absent in sidecars written before the monitor: empty windows (a fresh warm-up).
+    #[serde(default)]
+    pub health: Health,
+    /// Absent when the last epoch was complete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub in_epoch: Option<PartialEpoch>,
 }

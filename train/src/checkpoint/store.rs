@@ -96,6 +96,9 @@ pub fn save_checkpoint(dir: &Path, ckpt: &Checkpoint) -> Result<PathBuf> {
                 adam: t.adam,
                 moments,
                 rng: t.rng.clone(),
+                curve: t.curve.clone(),
+                health: t.health.clone(),
+                in_epoch: t.in_epoch.clone(),
             })
         }
         None => None,
@@ -155,6 +158,9 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
             adam: t.adam,
             moments: read(&t.moments)?,
             rng: t.rng,
+            curve: t.curve,
+            health: t.health,
+            in_epoch: t.in_epoch,
         }),
         None => None,
     };

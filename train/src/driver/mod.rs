@@ -9,18 +9,23 @@
 //! end a checkpoint, the task's final outputs and the summary JSON. After every step the loss terms, the
 //! gradients and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the
 //! run with [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from
-//! it, so the last good checkpoint stays in place.
+//! it, so the last good checkpoint stays in place; a checkpoint that cannot be written ([`Error::Save`]) leaves it
+//! in place too. A finite spike of the eikonal term or the gradient norm only warns ([`Health`]). The summary's
+//! `curve` (each epoch's mean loss) and `warnings` cover the whole run: both are checkpointed with the generator,
+//! so a resumed run reports what an uninterrupted one would.
 
 mod clock;
+mod health;
 
 use crate::checkpoint::{
-    Checkpoint, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params, param_tensors, restore_adam,
-    save_checkpoint,
+    Checkpoint, CheckpointError, PartialEpoch, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params,
+    param_tensors, restore_adam, save_checkpoint,
 };
 use crate::config::TrainingConfig;
 use crate::progress::Progress;
 use crate::{Error, Result, RunRng};
 use clock::TrainingClock;
+pub use health::{Health, Warning, Watch};
 use nsr_autodiff::ParamSet;
 use nsr_autodiff::optim::Adam;
 use serde::Serialize;
@@ -48,6 +53,17 @@ pub trait Task {
     fn check_resume(&self, saved: &serde_json::Value, path: &Path) -> Result<()>;
     /// Starts an epoch: draws what the epoch needs from `rng` and returns its number of steps.
     fn begin_epoch(&mut self, rng: &mut RunRng) -> usize;
+    /// What the task holds of the rest of the current epoch (its remaining batches), for a checkpoint written part
+    /// way through one; null (the default) for a task whose epoch is only a count of steps.
+    fn epoch_rest(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    /// Continues an epoch from `rest` (what [`Task::epoch_rest`] returned, in the checkpoint at `path`) with
+    /// `steps_left` steps to go, instead of [`Task::begin_epoch`].
+    fn resume_epoch(&mut self, rest: &serde_json::Value, steps_left: usize, path: &Path) -> Result<()> {
+        let _ = (rest, steps_left, path);
+        Ok(())
+    }
     /// One optimisation step: a batch, the loss, and its gradients left in the parameters.
     fn step(&mut self, rng: &mut RunRng) -> Self::Losses;
     /// One step of pretraining (gradients in the parameters); returns its loss.
@@ -75,7 +91,8 @@ pub trait LossTerms: Serialize + Copy {
 /// What a finished run reports (written as the summary JSON).
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary<L, E, O> {
-    /// Epochs completed (including those of an earlier run that this one resumed).
+    /// Epochs completed (including those of an earlier run that this one resumed; one `training.max_seconds`
+    /// stopped part way is not, and a resumed run finishes it).
     pub epochs: u64,
     /// Optimisation steps taken, pretraining excluded.
     pub steps: u64,
@@ -85,6 +102,10 @@ pub struct Summary<L, E, O> {
     pub stopped_by_time: bool,
     /// The last step's losses (none when this process took no step, e.g. a resumed run already at its end).
     pub losses: Option<L>,
+    /// The mean total loss of each epoch, from the first (those of a run this one resumed included).
+    pub curve: Vec<f32>,
+    /// The spikes of the eikonal term and the gradient norm (see [`Health`]), from the first step.
+    pub warnings: Vec<Warning>,
     /// The measurements at `training.eval_at_seconds`.
     pub timeline: Vec<TimelinePoint<E>>,
     /// The task's final outputs.
@@ -122,6 +143,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut adam = Adam::new(cfg.lr);
     let (mut epoch, mut steps, mut pretrained) = (0u64, 0u64, cfg.pretrain_iters == 0);
     let mut saved_any = false;
+    let (mut curve, mut health, mut partial) = (Vec::new(), Health::default(), None);
     if cfg.resume && has_checkpoint(dir) {
         let ckpt = load_checkpoint(dir)?;
         task.check_resume(&ckpt.task, dir)?;
@@ -132,21 +154,20 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         load_params(task.params_mut(), &ckpt.weights, dir)?;
         adam = restore_adam(&state.adam, &state.moments, task.params(), dir)?;
         (epoch, steps, pretrained, rng) = (state.epoch, state.steps, state.pretrained, state.rng);
+        (curve, health, partial) = (state.curve, state.health, state.in_epoch);
+        if let Some(p) = &partial {
+            task.resume_epoch(&p.task, p.steps_left, dir)?;
+        }
         saved_any = true;
         eprintln!("resuming from {} at epoch {epoch}", dir.display());
     }
     let diverged = |step: String, problem: String, saved_any: bool| Error::Diverged {
         step,
         problem,
-        kept: if saved_any {
-            format!(
-                "the last checkpoint in {} is kept (lower training.lr, then resume with training.resume=true)",
-                dir.display()
-            )
-        } else {
-            "no checkpoint was written before it (lower training.lr and run again)".into()
-        },
+        kept: kept(dir, saved_any, "lower training.lr"),
     };
+    let unsaved =
+        |source, saved_any| Error::Save { source, kept: kept(dir, saved_any, "free space or fix the folder") };
 
     if !pretrained {
         let mut pre = Adam::new(cfg.lr);
@@ -162,7 +183,8 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
         }
         pretrained = true;
-        save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+        let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
+        save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
         saved_any = true;
     }
 
@@ -174,14 +196,29 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut progress = Progress::new(task.name(), epoch, cfg.num_epochs, steps);
     let mut losses: Option<T::Losses> = None;
     let mut stopped_by_time = false;
+    let watch = Watch { window: cfg.health_window as usize, factor: cfg.health_factor };
     while epoch < cfg.num_epochs {
         adam.lr = cfg.lr_at(epoch);
-        for _ in 0..task.begin_epoch(&mut rng) {
+        // A resumed epoch that a time limit stopped goes on where it stopped, with its batches and its loss so far.
+        let (todo, mut epoch_loss) = match partial.take() {
+            Some(p) => (p.steps_left, (p.loss_sum, p.loss_steps)),
+            None => (task.begin_epoch(&mut rng), (0.0f64, 0u32)),
+        };
+        for done in 1..=todo {
             let l = task.step(&mut rng);
             let at = || format!("step {}", steps + 1);
-            if let Some(problem) = non_finite(&l.terms(), task.params(), Check::Gradients) {
+            let terms = l.terms();
+            if let Some(problem) = non_finite(&terms, task.params(), Check::Gradients) {
                 return Err(diverged(at(), problem, saved_any));
             }
+            // Spikes warn and training goes on (finite values only: the check above stops the rest).
+            let watched = terms.iter().filter(|(name, _)| *name == "eikonal").copied();
+            for (term, value) in watched.chain([("gradient_norm", grad_norm(task.params()))]) {
+                if let Some(w) = health.observe(watch, steps + 1, term, value) {
+                    progress.println(&w.to_string());
+                }
+            }
+            epoch_loss = (epoch_loss.0 + l.total() as f64, epoch_loss.1 + 1);
             adam.step(task.params_mut());
             if let Some(problem) = non_finite(&[], task.params(), Check::Values) {
                 return Err(diverged(at(), problem, saved_any));
@@ -205,15 +242,28 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
             if cfg.max_seconds.is_some_and(|s| clock.seconds() >= s) {
                 stopped_by_time = true;
+                if done < todo {
+                    let (loss_sum, loss_steps) = epoch_loss;
+                    let rest = task.epoch_rest();
+                    partial = Some(PartialEpoch { steps_left: todo - done, task: rest, loss_sum, loss_steps });
+                }
                 break;
             }
         }
+        if partial.is_some() {
+            // Stopped part way: not a completed epoch (the final checkpoint records the rest).
+            break;
+        }
         epoch += 1;
+        if epoch_loss.1 > 0 {
+            curve.push((epoch_loss.0 / epoch_loss.1 as f64) as f32);
+        }
         if stopped_by_time {
             break;
         }
         if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
-            save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
+            let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
+            save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
             saved_any = true;
         }
         if cfg.render_interval > 0 && epoch.is_multiple_of(cfg.render_interval) && epoch < cfg.num_epochs {
@@ -224,8 +274,12 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     }
     progress.finish();
     let seconds = clock.seconds();
-    save(dir, task, &adam, &rng, epoch, steps, pretrained)?;
-    let summary = Summary { epochs: epoch, steps, seconds, stopped_by_time, losses, timeline, outcome: task.finish()? };
+    let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: partial };
+    save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
+    let warnings = health.warnings.clone();
+    let outcome = task.finish()?;
+    let summary =
+        Summary { epochs: epoch, steps, seconds, stopped_by_time, losses, curve, warnings, timeline, outcome };
     let json = serde_json::to_string_pretty(&summary).expect("summaries serialise");
     std::fs::write(&files.summary, json).map_err(|source| Error::Io { path: files.summary.clone(), source })?;
     Ok(summary)
@@ -255,19 +309,46 @@ fn non_finite(terms: &[(&str, f32)], params: &ParamSet<f32>, check: Check) -> Op
     })
 }
 
-/// Writes the run's checkpoint.
-fn save<T: Task>(
-    dir: &Path,
-    task: &T,
-    adam: &Adam<f32>,
-    rng: &RunRng,
+/// What a run that stops now leaves in `dir` (`saved_any`: whether it wrote a checkpoint there, or resumed from
+/// one), and what to do (`fix`) before going on.
+fn kept(dir: &Path, saved_any: bool, fix: &str) -> String {
+    if saved_any {
+        format!("the last checkpoint in {} is kept ({fix}, then resume with training.resume=true)", dir.display())
+    } else {
+        format!("no checkpoint was written before it ({fix} and run again)")
+    }
+}
+
+/// Where training stands, as a checkpoint records it besides the parameters, the optimiser and the generator.
+struct Position<'a> {
     epoch: u64,
     steps: u64,
     pretrained: bool,
-) -> Result<()> {
+    curve: &'a [f32],
+    health: &'a Health,
+    in_epoch: Option<PartialEpoch>,
+}
+
+/// Writes the run's checkpoint.
+fn save<T: Task>(dir: &Path, task: &T, adam: &Adam<f32>, rng: &RunRng, at: &Position) -> Result<(), CheckpointError> {
     let (adam, moments) = adam_state(adam, task.params());
-    let training = TrainingState { epoch, steps, pretrained, adam, moments, rng: rng.clone() };
+    let training = TrainingState {
+        epoch: at.epoch,
+        steps: at.steps,
+        pretrained: at.pretrained,
+        adam,
+        moments,
+        rng: rng.clone(),
+        curve: at.curve.to_vec(),
+        health: at.health.clone(),
+        in_epoch: at.in_epoch.clone(),
+    };
     let ckpt = Checkpoint { task: task.describe(), weights: param_tensors(task.params()), training: Some(training) };
     save_checkpoint(dir, &ckpt)?;
     Ok(())
+}
+
+/// The Euclidean norm of all the parameters' gradients together (summed in f64: a norm, not a race with rounding).
+fn grad_norm(params: &ParamSet<f32>) -> f32 {
+    params.iter().flat_map(|p| p.grad().iter()).map(|&g| g as f64 * g as f64).sum::<f64>().sqrt() as f32
 }
