@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use nsr_sdf::Vec3;
 use nsr_train::RunRng;
 use nsr_train::checkpoint::{
-    AdamState, Checkpoint, SIDECAR, TensorMap, TrainingState, load_checkpoint, save_checkpoint,
+    AdamState, Checkpoint, PartialEpoch, SIDECAR, TensorMap, TrainingState, load_checkpoint, save_checkpoint,
 };
 use nsr_train::data::posed::{PosedDataset, PosedOptions, load_cameras};
 use nsr_train::data::{LoadOptions, load_point_cloud, npy};
@@ -284,7 +284,17 @@ fn checkpoint() -> Checkpoint {
     moments.insert("m.distance.layers.0.bias".into(), (vec![4], vec![1e-3; 4]));
     let adam = AdamState { steps: 30, lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8 };
     let rng = RunRng::seed_from_u64(7);
-    let training = TrainingState { epoch: 3, steps: 30, pretrained: true, adam, moments, rng };
+    let training = TrainingState {
+        epoch: 3,
+        steps: 30,
+        pretrained: true,
+        adam,
+        moments,
+        rng,
+        curve: vec![0.5, 0.25, 0.125],
+        health: Default::default(),
+        in_epoch: Some(PartialEpoch { steps_left: 2, task: serde_json::json!([[3, 1]]), loss_sum: 0.5, loss_steps: 3 }),
+    };
     Checkpoint { task: serde_json::json!({"seed": 7}), weights, training: Some(training) }
 }
 
