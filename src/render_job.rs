@@ -5,6 +5,7 @@ use anyhow::{Result, bail};
 use nsr_render::config::{CamerasSection, OutputSection, ShadingName, SphereTracingSection, Turntable};
 use nsr_render::turntable::{Stills, render_turntable, write_turntable};
 use nsr_render::{Camera, TraceSettings};
+use nsr_train::data::posed::MAX_VIEW_PIXELS;
 use serde::Deserialize;
 use std::path::Path;
 use std::time::Instant;
@@ -59,6 +60,10 @@ impl RenderPlan {
         let [w, h] = cfg.data.image_size;
         if w == 0 || h == 0 {
             bail!("key `data.image_size`: expected two integers > 0, got [{w}, {h}]");
+        }
+        // The turntable keeps its frames for the GIF: at this limit 20 frames are 4 GB.
+        if (w as u64).saturating_mul(h as u64) > MAX_VIEW_PIXELS {
+            bail!("key `data.image_size`: expected at most {MAX_VIEW_PIXELS} pixels per frame, got [{w}, {h}]");
         }
         Ok(Self {
             settings: cfg.renderer.settings()?,

@@ -14,6 +14,16 @@ pub enum Error {
         /// The offending value.
         value: f32,
     },
+    /// A built scene would hold more primitives than [`crate::scene::MAX_PRIMITIVES`].
+    #[error("{what} would build {count} primitives, more than the {limit} a scene may hold")]
+    TooManyPrimitives {
+        /// The parameters that ask for them, as a user would write them.
+        what: String,
+        /// How many they ask for (saturated at `u64::MAX`).
+        count: u64,
+        /// The limit.
+        limit: usize,
+    },
     /// A scene must hold at least one primitive.
     #[error("a scene needs at least one primitive")]
     EmptyScene,

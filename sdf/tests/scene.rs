@@ -135,6 +135,12 @@ fn pyramid_has_55_touching_spheres_centred_in_the_view() {
     }
     assert!(Scene::pyramid(0, 0.3).is_err());
     assert!(Scene::pyramid(5, -0.3).is_err());
+    // A count with too many zeros is refused before anything is built (it once tried to allocate 7.5 GB).
+    let e = Scene::pyramid(1_000_000, 0.3).unwrap_err();
+    assert!(matches!(e, Error::TooManyPrimitives { count: 333_333_833_333_500_000, .. }), "{e}");
+    assert!(e.to_string().starts_with("levels 1000000 would build 333333833333500000 primitives"), "{e}");
+    let e = Scene::random_mixed(usize::MAX, 0, 1.5).unwrap_err();
+    assert!(matches!(e, Error::TooManyPrimitives { .. }), "{e}");
 }
 
 #[test]

@@ -81,7 +81,7 @@ fn keys_of(name: &str) -> Vec<String> {
 
 fn assert_one_line(outcome: Result<()>, what: &str) -> std::result::Result<(), TestCaseError> {
     if let Err(e) = outcome {
-        let text = e.to_string();
+        let text = format!("{e:#}");
         prop_assert!(!text.contains('\n'), "{what}: a multi-line error: {text}");
         prop_assert!(!text.is_empty(), "{what}: an empty error");
     }
@@ -168,4 +168,20 @@ fn a_billion_laughs_is_refused_not_expanded() {
     let e = check_as_the_cli_does(tmp.path(), "laughs", &[]).unwrap_err().to_string();
     assert!(t0.elapsed().as_secs() < 5, "took {:?}", t0.elapsed());
     assert!(e.contains("laughs.yaml") && !e.contains('\n'), "{e}");
+}
+
+#[test]
+fn counts_with_too_many_zeros_are_refused_before_anything_is_built() {
+    // Each once went on to build (or allocate for) what it asked: a 7.5 GB scene, or 1e12 frame pixels.
+    let nowhere = Path::new("/nonexistent-config-dir");
+    for (name, o, needle) in [
+        ("composed_large", "implicit_function.sdf.count=1000000000000", "more than the 1048576 a scene may hold"),
+        ("composed", "implicit_function.sdf.levels=1000000", "more than the 1048576 a scene may hold"),
+        ("torus", "data.image_size=[1000000,1000000]", "data.image_size"),
+    ] {
+        let t0 = std::time::Instant::now();
+        let e = format!("{:#}", check_as_the_cli_does(nowhere, name, &[o.to_string()]).unwrap_err());
+        assert!(e.contains(needle) && !e.contains('\n'), "{name} {o}: {e}");
+        assert!(t0.elapsed().as_secs() < 1, "{name} {o} took {:?}", t0.elapsed());
+    }
 }

@@ -19,6 +19,18 @@ fn hue(h: f32) -> Rgb {
     [f(5.0), f(3.0), f(1.0)]
 }
 
+/// The most primitives a built scene may hold: 2^20, a thousand times the largest benchmark scene, so that a
+/// count typed with too many zeros is a clear error instead of a machine out of memory.
+pub const MAX_PRIMITIVES: usize = 1 << 20;
+
+fn check_count(what: String, count: u128) -> Result<()> {
+    if count > MAX_PRIMITIVES as u128 {
+        let count = u64::try_from(count).unwrap_or(u64::MAX);
+        return Err(Error::TooManyPrimitives { what, count, limit: MAX_PRIMITIVES });
+    }
+    Ok(())
+}
+
 impl Scene {
     /// A square pyramid of touching spheres: `levels` layers of `levels^2, (levels-1)^2, ..., 1`
     /// spheres of `radius` (55 for 5 levels), each resting in the hollow of four below it
@@ -32,6 +44,9 @@ impl Scene {
             return Err(Error::InvalidParameter { name: "levels", requirement: ">= 1", value: 0.0 });
         }
         let r = positive("radius", radius)?;
+        // levels (levels + 1) (2 levels + 1) / 6 spheres, checked before any is built.
+        let l = levels as u128;
+        check_count(format!("levels {levels}"), l * (l + 1) * (2 * l + 1) / 6)?;
         let dz = r * std::f32::consts::SQRT_2;
         let z0 = -0.5 * dz * (levels - 1) as f32;
         let mut items = Vec::new();
@@ -62,6 +77,7 @@ impl Scene {
         if n == 0 {
             return Err(Error::EmptyScene);
         }
+        check_count(format!("count {n}"), n as u128)?;
         let extent = positive("extent", extent)?;
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let s = 0.6 * extent / (n as f32).cbrt();

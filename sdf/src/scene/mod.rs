@@ -10,6 +10,7 @@ mod primitive;
 mod scene;
 mod shape;
 
+pub use builders::MAX_PRIMITIVES;
 pub(crate) use bvh::Bvh;
 pub use primitive::Primitive;
 pub use scene::{BruteForce, Rgb, Scene};
