@@ -580,7 +580,7 @@ pub fn markdown(rows: &[Row]) -> String {
             Outcome::Refused(s) => format!("refused: {s}"),
             Outcome::Broken(s) => format!("**BROKEN**: {s}"),
         };
-        out += &format!("| {} | {} | {} | {} |\n", r.area, r.case, r.checked, o.replace('|', "/"));
+        out += &format!("| {} | {} | {} | {} |\n", r.area, r.case, r.checked, o.replace('|', "\\|"));
     }
     out
 }
