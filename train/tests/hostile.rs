@@ -9,6 +9,8 @@
 //! `PROPTEST_CASES` sets the number of damaged files per reader (default 64 here, so the suite stays within
 //! seconds in CI); `PROPTEST_CASES=20000 cargo test --release -p nsr-train --test hostile` is the long run.
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -519,7 +521,7 @@ fn headers_that_lie_about_sizes_allocate_nothing() {
     // A PNG view claiming 8192 x 8192 pixels (within the per-view limit), holding 6 x 4.
     let (json, good) = posed_files();
     let mut png = good.clone();
-    claim_size(&mut png, 8192, 8192);
+    common::claim_size(&mut png, 8192, 8192);
     let e = read_dataset_outcome(&json, &png, &good, "a PNG claiming 8192x8192").unwrap_err();
     assert!(e.contains("r_0.png") && e.contains("8192x8192"), "{e}");
     assert!(LARGEST.load(Ordering::Relaxed) <= CAP);
@@ -536,18 +538,4 @@ fn lie_about_uncompressed_size(zip: &mut [u8], real: u32, claim: u32) {
         patched += 1;
     }
     assert_eq!(patched, 2);
-}
-
-/// `png` with its IHDR claiming `w x h` (and the chunk's CRC recomputed, so the decoder reads the header).
-fn claim_size(png: &mut [u8], w: u32, h: u32) {
-    png[16..20].copy_from_slice(&w.to_be_bytes());
-    png[20..24].copy_from_slice(&h.to_be_bytes());
-    let mut crc = !0u32;
-    for &b in &png[12..29] {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
-        }
-    }
-    png[29..33].copy_from_slice(&(!crc).to_be_bytes());
 }

@@ -393,21 +393,6 @@ fn option_problems_name_the_option_and_what_is_available() {
     assert!(val.ends_with("transforms_val.json: cannot read: No such file or directory (os error 2)"), "{val}");
 }
 
-/// `png` with its IHDR claiming `w x h` (and the chunk's CRC recomputed, so the decoder reads the header).
-fn claim_size(png: &mut [u8], w: u32, h: u32) {
-    png[16..20].copy_from_slice(&w.to_be_bytes());
-    png[20..24].copy_from_slice(&h.to_be_bytes());
-    // CRC-32 (IEEE, reflected, polynomial 0xEDB88320) over the chunk type and data, bytes 12..29.
-    let mut crc = !0u32;
-    for &b in &png[12..29] {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
-        }
-    }
-    png[29..33].copy_from_slice(&(!crc).to_be_bytes());
-}
-
 #[test]
 fn image_problems_name_the_image() {
     let (tmp, json) = dataset(4, 8, 6, pattern);
@@ -423,7 +408,7 @@ fn image_problems_name_the_image() {
 
     // A header claiming 100000 x 100000 pixels is refused before anything is decoded or allocated.
     let mut png = std::fs::read(image(0)).unwrap();
-    claim_size(&mut png, 100_000, 100_000);
+    common::claim_size(&mut png, 100_000, 100_000);
     std::fs::write(image(2), &png).unwrap();
     assert_eq!(
         error(tmp.path(), PosedOptions::default()),

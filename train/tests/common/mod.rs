@@ -16,3 +16,18 @@ pub fn data_dir(test: &str) -> Option<PathBuf> {
         None
     }
 }
+
+/// `png` with its IHDR claiming `w x h` (and the chunk's CRC recomputed, so the decoder reads the header).
+pub fn claim_size(png: &mut [u8], w: u32, h: u32) {
+    png[16..20].copy_from_slice(&w.to_be_bytes());
+    png[20..24].copy_from_slice(&h.to_be_bytes());
+    // CRC-32 (IEEE, reflected, polynomial 0xEDB88320) over the chunk type and data, bytes 12..29.
+    let mut crc = !0u32;
+    for &b in &png[12..29] {
+        crc ^= b as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+        }
+    }
+    png[29..33].copy_from_slice(&(!crc).to_be_bytes());
+}
