@@ -87,3 +87,35 @@ fn volsdf_runs_repeat_bit_for_bit_on_the_same_threads() {
     assert_eq!(curve(&a).len(), 3);
     std::fs::remove_dir_all(root).ok();
 }
+
+#[test]
+fn a_resumed_volsdf_run_with_skipping_repeats_the_uninterrupted_one() {
+    // Skipping empty space keeps an occupancy grid between steps; it is rebuilt after every checkpoint, as a
+    // resumed run must rebuild it, so 1 + 2 epochs through a checkpoint are the 3 epochs of one run, bit for bit.
+    // An epoch is 24 steps (6 views of 16x16 in batches of 64) and the grid is rebuilt every 5, so the checkpoint
+    // falls between two rebuilds.
+    let root = scratch("resume-images");
+    let data = root.join("torus");
+    run_on(2, &images::dataset_args(&data));
+    let net = [
+        "training.init={type: geometric, radius: 1.0}",
+        "training.mesh_resolution=16",
+        "training.checkpoint_interval=1",
+        "sampler.skip_empty=true",
+        "sampler.occupancy_interval=5",
+        "implicit_function.n_layers_distance=2",
+        "implicit_function.n_hidden_neurons_distance=16",
+        "implicit_function.n_hidden_neurons_color=16",
+    ];
+    let (whole, parts) = (root.join("whole"), root.join("parts"));
+    let with = |out: &std::path::Path, extra: &[&str]| {
+        images::training_args("volsdf", &data, out, &[&net[..], extra].concat())
+    };
+    run_on(2, &with(&whole, &["training.num_epochs=3"]));
+    run_on(2, &with(&parts, &["training.num_epochs=1"]));
+    run_on(2, &with(&parts, &["training.num_epochs=3", "training.resume=true"]));
+    let (a, b) = (images::run_files(&whole), images::run_files(&parts));
+    assert_eq!(differences(&a, &b), Vec::<String>::new());
+    assert_eq!(curve(&a).len(), 3);
+    std::fs::remove_dir_all(root).ok();
+}

@@ -64,6 +64,11 @@ pub trait Task {
         let _ = (rest, steps_left, path);
         Ok(())
     }
+    /// Called after every checkpoint is written. A resumed run starts from the checkpoint with nothing but what it
+    /// holds, so what a task derives from its parameters and keeps between steps (the images task's occupancy
+    /// grid) is dropped here too and rebuilt on the next step: the run that goes on and the one resumed from this
+    /// checkpoint then continue alike.
+    fn checkpointed(&mut self) {}
     /// One optimisation step: a batch, the loss, and its gradients left in the parameters.
     fn step(&mut self, rng: &mut RunRng) -> Self::Losses;
     /// One step of pretraining (gradients in the parameters); returns its loss.
@@ -185,6 +190,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         pretrained = true;
         let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
         save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
+        task.checkpointed();
         saved_any = true;
     }
 
@@ -264,6 +270,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
             let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
             save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
+            task.checkpointed();
             saved_any = true;
         }
         if cfg.render_interval > 0 && epoch.is_multiple_of(cfg.render_interval) && epoch < cfg.num_epochs {
@@ -276,6 +283,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let seconds = clock.seconds();
     let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: partial };
     save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
+    task.checkpointed();
     let warnings = health.warnings.clone();
     let outcome = task.finish()?;
     let summary =

@@ -251,6 +251,11 @@ impl Task for ImagesTask {
         self.data.train_views().len()
     }
 
+    fn checkpointed(&mut self) {
+        // A run resumed from this checkpoint builds its grid from these parameters on its first step; so does this one.
+        self.empty = None;
+    }
+
     fn step(&mut self, rng: &mut RunRng) -> ImageLosses {
         let n = self.cfg.training.batch_size;
         let random = if self.cfg.has_surface() { n } else { 0 };
