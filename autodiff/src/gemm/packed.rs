@@ -2,7 +2,7 @@
 //! per call for the general kernel.
 
 use super::Kernel;
-use ndarray::ArrayView2;
+use ndarray::{ArrayView2, s};
 
 /// A `k x n` matrix packed for one kernel's [`Kernel::rows_packed`]: column panels as wide as
 /// that kernel's register tile, `[panel][k][width]`, zero padded, so the tile loads B with
@@ -67,7 +67,8 @@ pub(super) fn pack_panels(b: &ArrayView2<'_, f32>, width: usize, kc: usize, out:
             let (dst, pad) = out[base + (p * depth + kb) * width..][..width].split_at_mut(w);
             match row.as_slice() {
                 Some(s) => dst.copy_from_slice(&s[c0..c0 + w]),
-                None => dst.iter_mut().zip(row.iter().skip(c0)).for_each(|(d, &s)| *d = s),
+                // A strided row (a transposed operand): slice it, as skipping into its iterator walks from the start.
+                None => dst.iter_mut().zip(row.slice(s![c0..c0 + w])).for_each(|(d, &s)| *d = s),
             }
             pad.fill(0.0);
         }
