@@ -65,22 +65,32 @@ fn points_runs_repeat_bit_for_bit_on_the_same_threads() {
     std::fs::remove_dir_all(dir).ok();
 }
 
-#[test]
-fn volsdf_runs_repeat_bit_for_bit_on_the_same_threads() {
-    let root = scratch("determinism-images");
+/// A scratch folder and, in it, the tiny torus dataset of the image tests.
+fn torus_dataset(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let root = scratch(name);
     let data = root.join("torus");
     run_on(2, &images::dataset_args(&data));
+    (root, data)
+}
+
+/// A tiny `volsdf` run on `data` into `out` (a 2 x 16 trunk, geometric initialisation), then `extra`.
+fn tiny_volsdf(data: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> Vec<String> {
     let net = [
-        "training.num_epochs=3",
         "training.init={type: geometric, radius: 1.0}",
         "training.mesh_resolution=16",
         "implicit_function.n_layers_distance=2",
         "implicit_function.n_hidden_neurons_distance=16",
         "implicit_function.n_hidden_neurons_color=16",
     ];
+    images::training_args("volsdf", data, out, &[&net[..], extra].concat())
+}
+
+#[test]
+fn volsdf_runs_repeat_bit_for_bit_on_the_same_threads() {
+    let (root, data) = torus_dataset("determinism-images");
     let outs = ["a", "b"].map(|n| root.join(n));
     for out in &outs {
-        run_on(2, &images::training_args("volsdf", &data, out, &net));
+        run_on(2, &tiny_volsdf(&data, out, &["training.num_epochs=3"]));
     }
     let [a, b] = outs.map(|o| images::run_files(&o));
     assert_eq!(differences(&a, &b), Vec::<String>::new());
@@ -94,23 +104,10 @@ fn a_resumed_volsdf_run_with_skipping_repeats_the_uninterrupted_one() {
     // resumed run must rebuild it, so 1 + 2 epochs through a checkpoint are the 3 epochs of one run, bit for bit.
     // An epoch is 24 steps (6 views of 16x16 in batches of 64) and the grid is rebuilt every 5, so the checkpoint
     // falls between two rebuilds.
-    let root = scratch("resume-images");
-    let data = root.join("torus");
-    run_on(2, &images::dataset_args(&data));
-    let net = [
-        "training.init={type: geometric, radius: 1.0}",
-        "training.mesh_resolution=16",
-        "training.checkpoint_interval=1",
-        "sampler.skip_empty=true",
-        "sampler.occupancy_interval=5",
-        "implicit_function.n_layers_distance=2",
-        "implicit_function.n_hidden_neurons_distance=16",
-        "implicit_function.n_hidden_neurons_color=16",
-    ];
+    let (root, data) = torus_dataset("resume-images");
     let (whole, parts) = (root.join("whole"), root.join("parts"));
-    let with = |out: &std::path::Path, extra: &[&str]| {
-        images::training_args("volsdf", &data, out, &[&net[..], extra].concat())
-    };
+    let skipping = ["training.checkpoint_interval=1", "sampler.skip_empty=true", "sampler.occupancy_interval=5"];
+    let with = |out: &std::path::Path, extra: &[&str]| tiny_volsdf(&data, out, &[&skipping[..], extra].concat());
     run_on(2, &with(&whole, &["training.num_epochs=3"]));
     run_on(2, &with(&parts, &["training.num_epochs=1"]));
     run_on(2, &with(&parts, &["training.num_epochs=3", "training.resume=true"]));
