@@ -68,6 +68,9 @@ pub(super) fn cases(grid: Grid, rows: &mut Vec<Row>) {
         ("a NaN point".into(), vec![Vec3::zeros(), Vec3::new(f32::NAN, 0.0, 0.0)]),
         ("an infinite point".into(), vec![Vec3::zeros(), Vec3::new(0.0, f32::INFINITY, 0.0)]),
         ("points at 1e30".into(), vec![Vec3::repeat(1e30), Vec3::repeat(-1e30)]),
+        // Squares underflow (1e-60), and 1e-40 is itself denormal: a denormal storm through the encoding and steps.
+        ("points at 1e-30".into(), vec![Vec3::repeat(1e-30), Vec3::repeat(-1e-30)]),
+        ("denormal points (1e-40)".into(), (0..64).map(|i| Vec3::repeat(1e-40 * (i as f32 - 32.0))).collect()),
         (format!("{big} points on a sphere"), sphere(big)),
     ];
     for (name, points) in cases {
