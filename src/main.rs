@@ -5,6 +5,7 @@ mod config;
 mod dataset_job;
 mod eval_job;
 mod images_job;
+mod job;
 mod points_job;
 mod render_job;
 mod scene;
@@ -132,12 +133,7 @@ fn run(cli: &Cli) -> Result<()> {
     }
     let tree = config::load(&cli.config_dir, &cli.config_name, &cli.overrides)?;
     let source = format!("config `{}`", cli.config_name);
-    match config::job_type(&tree, &source)?.as_str() {
-        "render" => render_job::run(config::parse(tree, &source)?, &cli.out),
-        "train_points" => points_job::run(config::parse(tree, &source)?, &cli.out),
-        "train_images" => images_job::run(config::parse(tree, &source)?, &cli.out),
-        other => bail!("{source}: key `type`: unknown job `{other}`, expected render, train_points or train_images"),
-    }
+    job::Job::from_tree(tree, &source)?.run(&cli.out)
 }
 
 /// The `--size W H` flag, checked.
@@ -168,7 +164,7 @@ fn one_line(e: &anyhow::Error) -> String {
         }
         text.push_str(&cause);
     }
-    text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
+    nsr_train::data::escape_controls(&text)
 }
 
 fn main() -> ExitCode {

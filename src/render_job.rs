@@ -74,10 +74,10 @@ impl RenderPlan {
     }
 }
 
-/// Renders the turntable of `cfg` into `out`.
-pub fn run(cfg: RenderConfig, out: &Path) -> Result<()> {
+/// Renders the turntable of `cfg`, whose plan is `plan`, into `out`.
+pub fn run(cfg: RenderConfig, plan: RenderPlan, out: &Path) -> Result<()> {
     let [w, h] = cfg.data.image_size;
-    let RenderPlan { settings, scene, cameras, shading } = RenderPlan::of(&cfg)?;
+    let RenderPlan { settings, scene, cameras, shading } = plan;
 
     let start = Instant::now();
     let frames = render_turntable(scene.sdf(), &cameras, &settings, |c| shading.for_camera(c), &scene.albedo());

@@ -4,23 +4,14 @@
 //! one line, without a panic and without building anything huge (a scene of 1e12 primitives, a 1e9-pixel image).
 
 use super::*;
-use crate::render_job::{RenderConfig, RenderPlan};
-use nsr_train::images::ImagesConfig;
-use nsr_train::points::PointsConfig;
+use crate::job::Job;
 use proptest::prelude::*;
 use proptest::sample::Index;
 
-/// Loads config `name` from `dir` with `overrides` and checks it as `nsr --config-name NAME` would before its job
-/// starts: the tree, its typed parse, and the job's own validation.
+/// Loads config `name` from `dir` with `overrides` and checks it as `nsr --config-name NAME` does before its job
+/// starts ([`Job::from_tree`]).
 fn check_as_the_cli_does(dir: &Path, name: &str, overrides: &[String]) -> Result<()> {
-    let tree = load(dir, name, overrides)?;
-    let source = format!("config `{name}`");
-    match job_type(&tree, &source)?.as_str() {
-        "render" => RenderPlan::of(&parse::<RenderConfig>(tree, &source)?).map(drop),
-        "train_points" => parse::<PointsConfig>(tree, &source)?.validate().map_err(Into::into),
-        "train_images" => parse::<ImagesConfig>(tree, &source)?.validate().map_err(Into::into),
-        other => bail!("{source}: key `type`: unknown job type {other}"),
-    }
+    Job::from_tree(load(dir, name, overrides)?, &format!("config `{name}`")).map(drop)
 }
 
 /// Values an override might carry that a config should never take on trust.

@@ -151,6 +151,6 @@ pub type Result<T> = std::result::Result<T, DataError>;
 
 /// `text` with control characters (a newline in a key read from a file, say) written as escapes, so that an error
 /// quoting a hostile file stays one line.
-pub(crate) fn escape_controls(text: &str) -> String {
+pub fn escape_controls(text: &str) -> String {
     text.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }

@@ -29,6 +29,5 @@ pub mod posed;
 mod xyz;
 
 pub use cloud::PointCloud;
-pub(crate) use error::escape_controls;
-pub use error::{DataError, DataErrorKind, Result};
+pub use error::{DataError, DataErrorKind, Result, escape_controls};
 pub use load::{LoadOptions, load_point_cloud};

@@ -35,16 +35,12 @@ pub fn parse_points(bytes: &[u8]) -> Result<Vec<Vec3>, DataErrorKind> {
     Ok((0..n).map(|i| Vec3::new(at(i, 0), at(i, 1), at(i, 2))).collect())
 }
 
-/// How long the file whose first bytes are `prefix` is in total, from its header alone: magic, version and
-/// header length, then the header's dtype and shape. `None` while `prefix` is too short to tell. A streaming
-/// reader (the npz archive's) reads no further than this, whatever the container claims.
-pub(crate) fn file_len(prefix: &[u8]) -> Result<Option<u64>, DataErrorKind> {
-    let Some(end) = header_end(prefix)? else { return Ok(None) };
-    if prefix.len() < end {
-        return Ok(None);
-    }
-    let (header, _) = split_header(prefix)?;
-    Ok(Some(end as u64 + Layout::of(&header)?.data_bytes()))
+/// How long the file whose first bytes are `prefix` (its whole header, at least) is in total, from the header
+/// alone: its own length, then the dtype and shape. A streaming reader (the npz archive's) reads no further than
+/// this, whatever the container claims; a prefix that is no header gives the error [`parse_points`] would.
+pub(crate) fn file_len(prefix: &[u8]) -> Result<u64, DataErrorKind> {
+    let (header, data) = split_header(prefix)?;
+    Ok((prefix.len() - data.len()) as u64 + Layout::of(&header)?.data_bytes())
 }
 
 fn malformed(what: &str) -> DataErrorKind {

@@ -31,7 +31,7 @@ pub fn read_points<R: Read + Seek>(reader: R, key: &str) -> Result<Vec<Vec3>, Da
     read_to(&mut bytes, 12)?;
     let Some(header_end) = npy::header_end(&bytes)? else { return npy::parse_points(&bytes) };
     read_to(&mut bytes, header_end as u64)?;
-    let Some(total) = npy::file_len(&bytes)? else { return npy::parse_points(&bytes) };
+    let total = npy::file_len(&bytes)?;
     read_to(&mut bytes, total.saturating_add(1))?;
     npy::parse_points(&bytes)
 }
