@@ -18,6 +18,7 @@ const BUILT_IN: &[(&str, &str)] = &[
     ("points_fast", include_str!("../configs/points_fast.yaml")),
     ("volsdf", include_str!("../configs/volsdf.yaml")),
     ("volsdf_neus", include_str!("../configs/volsdf_neus.yaml")),
+    ("volsdf_fast", include_str!("../configs/volsdf_fast.yaml")),
     ("nerf", include_str!("../configs/nerf.yaml")),
 ];
 

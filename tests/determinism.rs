@@ -105,9 +105,14 @@ fn a_resumed_volsdf_run_with_skipping_repeats_the_uninterrupted_one() {
     // An epoch is 24 steps (6 views of 16x16 in batches of 64) and the grid is rebuilt every 5, so the checkpoint
     // falls between two rebuilds.
     let (root, data) = torus_dataset("resume-images");
-    let (whole, parts) = (root.join("whole"), root.join("parts"));
     let skipping = ["training.checkpoint_interval=1", "sampler.skip_empty=true", "sampler.occupancy_interval=5"];
-    let with = |out: &std::path::Path, extra: &[&str]| tiny_volsdf(&data, out, &[&skipping[..], extra].concat());
+    resumed_repeats_whole(&root, |out, extra| tiny_volsdf(&data, out, &[&skipping[..], extra].concat()));
+}
+
+/// Runs 3 epochs of `with(out, extra)` at once and as 1 + 2 through a checkpoint, expects the same bits, and
+/// removes `root`.
+fn resumed_repeats_whole(root: &std::path::Path, with: impl Fn(&std::path::Path, &[&str]) -> Vec<String>) {
+    let (whole, parts) = (root.join("whole"), root.join("parts"));
     run_on(2, &with(&whole, &["training.num_epochs=3"]));
     run_on(2, &with(&parts, &["training.num_epochs=1"]));
     run_on(2, &with(&parts, &["training.num_epochs=3", "training.resume=true"]));
@@ -115,4 +120,28 @@ fn a_resumed_volsdf_run_with_skipping_repeats_the_uninterrupted_one() {
     assert_eq!(differences(&a, &b), Vec::<String>::new());
     assert_eq!(curve(&a).len(), 3);
     std::fs::remove_dir_all(root).ok();
+}
+
+#[test]
+fn a_resumed_volsdf_fast_run_repeats_the_uninterrupted_one() {
+    // The fast recipe keeps more between steps than `volsdf`: a sparse Adam over the hash table, levels that start
+    // coarse to fine by the step count, a warm-up, and batches sized by the samples the step before kept (reset at
+    // every checkpoint, as a resumed run starts). 1 + 2 epochs through a checkpoint are 3 epochs of one run.
+    let (root, data) = torus_dataset("resume-fast");
+    let fast = [
+        "training.checkpoint_interval=1",
+        "training.mesh_resolution=16",
+        "training.lr_warmup_steps=10",
+        "sampler.occupancy_interval=5",
+        "sampler.samples_per_step=400",
+        "implicit_function.hash_grid.n_levels=4",
+        "implicit_function.hash_grid.log2_hashmap_size=9",
+        "implicit_function.hash_grid.base_resolution=4",
+        "implicit_function.hash_grid.per_level_scale=2",
+        "implicit_function.hash_grid.start_levels=2",
+        "implicit_function.hash_grid.level_every_steps=20",
+    ];
+    resumed_repeats_whole(&root, |out, extra| {
+        images::training_args("volsdf_fast", &data, out, &[&fast[..], extra].concat())
+    });
 }

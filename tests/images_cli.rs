@@ -91,12 +91,50 @@ fn dataset_training_render_and_eval() {
         let summary = json(&out.join("part_3_summary.json"));
         assert!(summary["losses"]["total"].as_f64().unwrap().is_finite(), "{summary}");
     }
+    check_fast(&root, &data);
     check_render(&root, &volsdf, &nerf, &data);
     check_eval(&root, &volsdf, &data);
     check_scene(&root, &volsdf, &nerf);
     check_bad_files(&root, &volsdf, &data);
     check_bad_training_input(&root, &data);
     std::fs::remove_dir_all(root).ok();
+}
+
+/// `volsdf_fast` (a hash grid of 4 levels, the coarse 2 learning, the others waiting for their start) trains,
+/// renders and evaluates like `volsdf`; its waiting levels' table rows are still within their initial 1e-4.
+fn check_fast(root: &Path, data: &Path) {
+    let out = root.join("fast");
+    let grid = [
+        "training.mesh_resolution=16",
+        "implicit_function.hash_grid.n_levels=4",
+        "implicit_function.hash_grid.log2_hashmap_size=9",
+        "implicit_function.hash_grid.base_resolution=4",
+        "implicit_function.hash_grid.per_level_scale=2",
+        "implicit_function.hash_grid.start_levels=2",
+        "implicit_function.hash_grid.level_every_steps=1000000",
+        "training.lr_warmup_steps=0",
+        "training.num_epochs=4",
+        "sampler.samples_per_step=1024",
+    ];
+    let ckpt = train("volsdf_fast", data, &out, &grid);
+    let summary = json(&out.join("part_3_summary.json"));
+    assert!(summary["held_out"]["psnr"].as_f64().unwrap().is_finite(), "{summary}");
+    assert!(summary["mesh_triangles"].as_u64().unwrap() > 0, "{summary}");
+    assert!(out.join("part_3_geometry.gif").is_file());
+    let weights = nsr_train::checkpoint::load_checkpoint(&ckpt).unwrap().weights;
+    let (shape, table) = &weights["encoding.table"];
+    assert_eq!(shape, &[4 * 512, 2]);
+    let largest =
+        |rows: std::ops::Range<usize>| table[rows.start * 2..rows.end * 2].iter().fold(0f32, |m, v| m.max(v.abs()));
+    assert!(largest(0..1024) > 1e-3, "the active levels learned");
+    assert!(largest(1024..2048) <= 1e-4, "the waiting levels kept their initial values");
+    let test = data.join("transforms_test.json");
+    let renders = root.join("fast_renders");
+    ok(&["render", "--checkpoint", s(&ckpt), "--transforms", s(&test), "--out", s(&renders)]);
+    assert!(renders.join("0_normal.png").is_file() && renders.join("0_colour.png").is_file());
+    let report = root.join("fast_eval.json");
+    ok(&["eval", "--checkpoint", s(&ckpt), "--transforms", s(&test), "--json", s(&report)]);
+    assert!(json(&report)["psnr"].as_f64().unwrap().is_finite());
 }
 
 /// Every impossible training value, and a dataset that cannot be used, stops before any work with one line naming
@@ -121,6 +159,9 @@ fn check_bad_training_input(root: &Path, data: &Path) {
     run("volsdf", &["data.holdout_every=1"], &["holdout_every"]);
     run("volsdf", &["data.bounds=[[1,1,1],[0,0,0]]"], &["data.bounds"]);
     run("volsdf", &["training.normal_weight=0.5"], &["training.normal_weight"]);
+    run("volsdf_fast", &["implicit_function.hash_grid.n_levels=0"], &["implicit_function.hash_grid.n_levels"]);
+    run("volsdf_fast", &["implicit_function.hash_grid.start_levels=40"], &["hash_grid.start_levels"]);
+    run("volsdf_fast", &["sampler.samples_per_step=3"], &["sampler.samples_per_step"]);
     run("volsdf", &["data.dataset_path=no_such_folder"], &["no_such_folder", "transforms_train.json"]);
 }
 

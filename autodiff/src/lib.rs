@@ -55,7 +55,7 @@ mod var;
 
 pub use backward::{grad, grad_with_seeds};
 pub use error::{Error, Result};
-pub use ops::{concat, relu_mlp, where_};
+pub use ops::{Blend, Interpolator, concat, relu_mlp, where_};
 pub use param::{Param, ParamSet};
 pub use real::Real;
 pub use tape::{RecordingGuard, Tape};

@@ -10,6 +10,7 @@ pub struct Param<T: Real> {
     name: String,
     value: Rc<Array2<T>>,
     grad: Array2<T>,
+    sparse: bool,
 }
 
 impl<T: Real> Param<T> {
@@ -32,6 +33,11 @@ impl<T: Real> Param<T> {
     /// Its accumulated gradient for writing (paths that compute gradients without a tape).
     pub fn grad_mut(&mut self) -> &mut Array2<T> {
         &mut self.grad
+    }
+    /// Whether the optimiser updates only the rows whose gradient is not zero (an embedding table, of which a step
+    /// touches a few rows): see [`crate::optim::Adam`].
+    pub fn is_sparse(&self) -> bool {
+        self.sparse
     }
     /// Value and gradient together, for optimisers.
     pub fn value_and_grad_mut(&mut self) -> (&mut Array2<T>, &Array2<T>) {
@@ -60,8 +66,15 @@ impl<T: Real> ParamSet<T> {
         }
         let grad = Array2::zeros(value.dim());
         self.index.insert(name.clone(), self.params.len());
-        self.params.push(Param { name, value: Rc::new(value), grad });
+        self.params.push(Param { name, value: Rc::new(value), grad, sparse: false });
         Ok(self.params.len() - 1)
+    }
+
+    /// Registers a parameter whose rows are updated only when their gradient is not zero ([`Param::is_sparse`]).
+    pub fn add_sparse(&mut self, name: impl Into<String>, value: Array2<T>) -> Result<usize> {
+        let at = self.add(name, value)?;
+        self.params[at].sparse = true;
+        Ok(at)
     }
 
     /// Number of parameters.

@@ -109,6 +109,34 @@ fn adam_first_step_moves_by_lr() {
 }
 
 #[test]
+fn sparse_adam_leaves_untouched_rows_and_their_moments_alone() {
+    // Two identical tables, one dense, one sparse; step 1 touches rows 0 and 2, step 2 only row 0. The sparse
+    // table's row 2 keeps its step-1 value after step 2 (its moments were not decayed), the dense one's moves on
+    // its momentum; the rows both touch move identically, and row 1 (never touched) never moves in the sparse one.
+    let mut ps = ParamSet::<f64>::new();
+    ps.add("dense", Array2::ones((3, 2))).unwrap();
+    ps.add_sparse("sparse", Array2::ones((3, 2))).unwrap();
+    assert!(!ps.at(0).is_sparse() && ps.at(1).is_sparse());
+    let mut adam = Adam::new(0.1);
+    let mut snapshots = Vec::new();
+    for touched in [vec![0usize, 2], vec![0]] {
+        ps.zero_grad();
+        for p in ps.iter_mut() {
+            for &r in &touched {
+                p.grad_mut().row_mut(r).fill(0.5 + r as f64);
+            }
+        }
+        adam.step(&mut ps);
+        snapshots.push((ps.at(0).value().clone(), ps.at(1).value().clone()));
+    }
+    let (dense, sparse) = &snapshots[1];
+    assert_eq!(dense.row(0), sparse.row(0));
+    assert_eq!(sparse.row(2), snapshots[0].1.row(2), "an untouched row keeps its value");
+    assert!(dense.row(2)[0] < snapshots[0].0.row(2)[0], "dense Adam moves it on momentum");
+    assert_eq!(sparse.row(1), array![1.0, 1.0]);
+}
+
+#[test]
 fn norm_at_origin_is_finite() {
     let tape = Tape::<f32>::new();
     let x = tape.var(array![[0.0, 0.0, 0.0], [3.0, 4.0, 0.0]]);

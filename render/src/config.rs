@@ -304,6 +304,11 @@ pub struct SamplerSection {
     /// With `skip_empty`, training steps between rebuilds of the occupancy grid from the current SDF.
     #[serde(default = "default_occupancy_interval")]
     pub occupancy_interval: usize,
+    /// Size training batches by their samples rather than their rays: with skipping, each step draws as many rays
+    /// as kept about this many samples the step before (`training.batch_size` rays after a checkpoint). Absent:
+    /// always `training.batch_size` rays.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples_per_step: Option<usize>,
 }
 
 fn yes() -> bool {
@@ -335,6 +340,14 @@ impl SamplerSection {
             return Err(Error::Setting {
                 key: "sampler.occupancy_interval",
                 expected: "an integer >= 1, got 0".into(),
+            });
+        }
+        if let Some(n) = self.samples_per_step
+            && !(64..=1 << 24).contains(&n)
+        {
+            return Err(Error::Setting {
+                key: "sampler.samples_per_step",
+                expected: format!("64 to 2^24 samples, got {n}"),
             });
         }
         Ok(())
@@ -444,6 +457,7 @@ mod tests {
             skip_below: 1e-3,
             skip_behind: 1e-3,
             occupancy_interval: 16,
+            samples_per_step: None,
         };
         assert_eq!(r.settings(&sampler).unwrap(), VolumeSettings::default());
         let neus = VolumeRendererSection { use_neus_naive: true, s_value: 20.0, ..r.clone() };

@@ -12,6 +12,9 @@
 //!
 //! `cargo bench -p nsr-train --bench w4`
 
+mod common;
+
+use common::{lego_config, time_steps};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::optim::Adam;
@@ -22,27 +25,11 @@ use nsr_train::driver::Task;
 use nsr_train::images::{ImagesConfig, ImagesTask};
 use rand::SeedableRng;
 use std::hint::black_box;
-use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Pretraining steps before the timing: the course's.
 const PRETRAIN: usize = 1000;
 
-fn config(skip_empty: bool) -> Option<ImagesConfig> {
-    let data = std::env::var_os("NSR_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"));
-    if !data.join("lego/transforms_train.json").is_file() {
-        eprintln!("w4: skipped, no lego dataset under {} (set NSR_DATA)", data.display());
-        return None;
-    }
-    let yaml = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/volsdf.yaml"))
-        .expect("the shipped volsdf config");
-    let mut cfg: ImagesConfig = serde_yaml_ng::from_str(&yaml).expect("the shipped volsdf config parses");
-    cfg.data.data_dir = data;
-    cfg.sampler.skip_empty = skip_empty;
-    Some(cfg)
-}
 
 /// The task after pretraining and warm-up, with its optimiser and generator.
 fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
@@ -61,7 +48,7 @@ fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
     }
     let mut adam = Adam::new(cfg.training.lr);
     for _ in 0..3 {
-        task.step(&mut rng);
+        task.step(0, &mut rng);
         adam.step(task.params_mut());
     }
     (task, adam, rng)
@@ -71,24 +58,11 @@ fn w4(c: &mut Criterion) {
     let mut g = c.benchmark_group("w4");
     g.sample_size(10).measurement_time(Duration::from_secs(30)).warm_up_time(Duration::from_secs(2));
     for (name, skip) in [("volsdf_step_plain", false), ("volsdf_step", true)] {
-        let Some(cfg) = config(skip) else { return };
+        let Some(mut cfg) = lego_config("w4", "volsdf") else { return };
+        cfg.sampler.skip_empty = skip;
         let (mut task, mut adam, mut rng) = warmed(&cfg);
         let start: Vec<Array2<f32>> = task.params().iter().map(|p| p.value().clone()).collect();
-        g.bench_function(name, |b| {
-            b.iter_custom(|iters| {
-                let mut total = Duration::ZERO;
-                for _ in 0..iters {
-                    for (p, v) in task.params_mut().iter_mut().zip(&start) {
-                        p.value_mut().assign(v);
-                    }
-                    let t = Instant::now();
-                    black_box(task.step(&mut rng));
-                    adam.step(task.params_mut());
-                    total += t.elapsed();
-                }
-                total
-            })
-        });
+        g.bench_function(name, |b| time_steps(b, &mut task, &mut adam, &mut rng, &start, 0));
         if skip {
             let field = task.frozen();
             let view = &task.data().held_out_views()[0];

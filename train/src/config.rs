@@ -24,6 +24,10 @@ pub struct TrainingConfig {
     /// See `lr_scheduler_step_size`; absent, 1 (constant).
     #[serde(default = "one")]
     pub lr_scheduler_gamma: f32,
+    /// The rate rises linearly from `lr / lr_warmup_steps` to the schedule's over the first this many steps (the
+    /// warm-up of instant-NGP's and NeuS's recipes; 0 = none).
+    #[serde(default)]
+    pub lr_warmup_steps: u64,
     /// Steps of sphere pretraining (fit `|p| - 1`) before the fit; 0 = none.
     pub pretrain_iters: u64,
     /// How the weights start.
@@ -142,6 +146,14 @@ impl TrainingConfig {
     /// The learning rate of epoch `epoch`: `lr * gamma^(epoch / step_size)`.
     pub fn lr_at(&self, epoch: u64) -> f32 {
         self.lr * self.lr_scheduler_gamma.powf(epoch as f32 / self.lr_scheduler_step_size as f32)
+    }
+
+    /// The learning rate of the step after `steps` steps in epoch `epoch`: [`TrainingConfig::lr_at`] times the
+    /// warm-up's ramp.
+    pub fn lr_at_step(&self, epoch: u64, steps: u64) -> f32 {
+        let ramp =
+            if self.lr_warmup_steps == 0 { 1.0 } else { ((steps + 1) as f32 / self.lr_warmup_steps as f32).min(1.0) };
+        self.lr_at(epoch) * ramp
     }
 
     /// The checkpoint folder of a run of `task` writing to `out`.

@@ -1,6 +1,6 @@
 //! The image-training networks as radiance fields: after sphere pretraining the trunk is the unit sphere, so a
 //! volume render of it is opaque in the middle and empty at the corners, with and without empty-space skipping,
-//! and the frozen field (fused inference) equals the tape field.
+//! and the frozen field (fused inference) equals the tape field; with and without a hash grid.
 
 use nsr_autodiff::Tape;
 use nsr_autodiff::ndarray::Array2;
@@ -10,12 +10,23 @@ use nsr_render::accel::GridSettings;
 use nsr_render::volume::{RadianceField, VolumeSettings, render_image};
 use nsr_sdf::{Aabb, Vec3};
 use nsr_train::images::{EmptySpace, FrozenField, TapeField, pretrain_step};
-use nsr_train::model::{Init, RadianceConfig, RadianceNetwork};
+use nsr_train::model::{HashGrid, Init, RadianceConfig, RadianceNetwork};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 
-fn sphere_network() -> RadianceNetwork {
+/// Networks pretrained to the unit sphere; with `hash_grid` the trunk reads a 6-level grid (dense, then hashed)
+/// before its harmonic encoding, as `volsdf_fast`'s does.
+fn sphere_network(hash_grid: bool) -> RadianceNetwork {
+    let grid = HashGrid {
+        levels: 6,
+        features: 2,
+        log2_table: 10,
+        base_resolution: 4.0,
+        growth: 1.6,
+        bounds: [[-1.5; 3], [1.5; 3]],
+    };
     let cfg = RadianceConfig {
+        hash_grid: hash_grid.then_some(grid),
         harmonic_freqs: 3,
         trunk_layers: 3,
         trunk_width: 48,
@@ -37,14 +48,19 @@ fn sphere_network() -> RadianceNetwork {
 
 #[test]
 fn a_pretrained_trunk_renders_its_sphere_with_and_without_skipping() {
-    let net = sphere_network();
+    for hash_grid in [false, true] {
+        renders_its_sphere(&sphere_network(hash_grid));
+    }
+}
+
+fn renders_its_sphere(net: &RadianceNetwork) {
     let scene = Aabb::new(Vec3::repeat(-1.5), Vec3::repeat(1.5));
     let camera = Camera::look_at(Vec3::new(0.0, -4.0, 0.0), Vec3::zeros(), Vec3::z(), 2.0, 24, 24).unwrap();
     let settings = VolumeSettings::default();
     let margin = settings.density.margin(settings.termination, 2.0 * settings.stratified().bin_width()).unwrap();
-    let plain = FrozenField::new(&net, scene, None);
-    let empty = EmptySpace::build(&net, scene, GridSettings::default(), margin);
-    let fast = FrozenField::new(&net, scene, Some(empty));
+    let plain = FrozenField::new(net, scene, None);
+    let empty = EmptySpace::build(net, scene, GridSettings::default(), margin);
+    let fast = FrozenField::new(net, scene, Some(empty));
     for (name, field) in [("plain", &plain), ("skipping", &fast)] {
         let img = render_image(field, &camera, &settings);
         let (centre, corner) = (img.pixels.opacity[12 * 24 + 12], img.pixels.opacity[0]);
@@ -59,15 +75,20 @@ fn a_pretrained_trunk_renders_its_sphere_with_and_without_skipping() {
 
 #[test]
 fn the_frozen_field_equals_the_tape_field() {
-    let net = sphere_network();
+    for hash_grid in [false, true] {
+        frozen_equals_tape(&sphere_network(hash_grid));
+    }
+}
+
+fn frozen_equals_tape(net: &RadianceNetwork) {
     let mut rng = Pcg64::seed_from_u64(3);
     let points = Array2::from_shape_simple_fn((300, 3), || rng.random_range(-1.5f32..1.5));
     let dirs = Array2::from_shape_fn((300, 3), |(_, j)| if j == 1 { 1.0 } else { 0.0 });
-    let frozen = FrozenField::new(&net, Aabb::new(Vec3::repeat(-2.0), Vec3::repeat(2.0)), None);
+    let frozen = FrozenField::new(net, Aabb::new(Vec3::repeat(-2.0), Vec3::repeat(2.0)), None);
     let fast = frozen.eval_values(points.clone(), dirs.clone());
     let tape = Tape::<f32>::new();
     let w = net.params.leaves(&tape);
-    let slow = TapeField { net: &net, w: &w }.eval(&tape.constant(points), &tape.constant(dirs));
+    let slow = TapeField { net, w: &w }.eval(&tape.constant(points), &tape.constant(dirs));
     // The same f32 sums in another order, through 4 layers of <= 48: a few hundred ulps of O(1) values.
     for (x, y) in fast.geometry.iter().zip(slow.geometry.value()).chain(fast.colour.iter().zip(slow.colour.value())) {
         assert!((x - y).abs() <= 1e-4, "{x} vs {y}");

@@ -3,7 +3,7 @@
 
 use nsr_render::accel::{GridSettings, OccupancyGrid, SkippingSdf};
 use nsr_sdf::{Aabb, Sdf, Vec3};
-use nsr_train::model::{Activation, Init, NetworkConfig, NeuralSdf, SdfNetwork};
+use nsr_train::model::{Activation, HashGrid, Init, NetworkConfig, NeuralSdf, SdfNetwork};
 use nsr_train::points::load_field;
 use nsr_verify::conformance::*;
 use proptest::prelude::*;
@@ -137,10 +137,37 @@ fn networks() -> Vec<(&'static str, NeuralSdf)> {
         hidden_width: 24,
         skips: vec![2],
         activation: Activation::Softplus { beta: 20.0 },
+        hash_grid: None,
     };
     let net = SdfNetwork::new(cfg, Init::Geometric { radius: 0.6 }, &mut rand_pcg::Pcg64::seed_from_u64(3)).unwrap();
-    let small = NeuralSdf::new(&net, Aabb::new(Vec3::repeat(-1.0), Vec3::repeat(1.0)));
-    vec![("network_bunny", bunny), ("network_softplus", small)]
+    let bounds = Aabb::new(Vec3::repeat(-1.0), Vec3::repeat(1.0));
+    let small = NeuralSdf::new(&net, bounds);
+    // A hash grid in front of a ReLU MLP (the fused distance path over the grid, gradients on the tape), its table
+    // filled so the grid's features move the sphere of the geometric initialisation by a few hundredths.
+    let grid = HashGrid {
+        levels: 4,
+        features: 2,
+        log2_table: 10,
+        base_resolution: 4.0,
+        growth: 1.8,
+        bounds: [[-1.0; 3], [1.0; 3]],
+    };
+    let cfg = NetworkConfig {
+        harmonic_freqs: 0,
+        hidden_layers: 2,
+        hidden_width: 32,
+        skips: vec![],
+        activation: Activation::Relu,
+        hash_grid: Some(grid),
+    };
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+    let mut net = SdfNetwork::new(cfg, Init::Geometric { radius: 0.6 }, &mut rng).unwrap();
+    for p in net.params.iter_mut() {
+        let v = p.value_mut();
+        v.mapv_inplace(|x| x + 0.05 * (rand::Rng::random::<f32>(&mut rng) - 0.5));
+    }
+    let hashed = NeuralSdf::new(&net, bounds);
+    vec![("network_bunny", bunny), ("network_softplus", small), ("network_hash_grid", hashed)]
 }
 
 #[test]

@@ -15,7 +15,7 @@ use nsr_render::Ray;
 use nsr_render::volume::{Density, DensityKind, Positive, Stratified, VolSdf};
 use nsr_sdf::Vec3;
 use nsr_train::images::{self, GeometryWeights, ImageBatch, Selection};
-use nsr_train::model::{Activation, Init, NetworkConfig, RadianceConfig, RadianceNetwork};
+use nsr_train::model::{Activation, HashGrid, Init, NetworkConfig, RadianceConfig, RadianceNetwork};
 use nsr_train::points::{Batch, LossWeights, loss_var};
 use rand::SeedableRng;
 
@@ -312,7 +312,7 @@ fn fused_linear_layer_and_relu_grad() {
 /// The shipped `points` network: its harmonic encoding (4 frequencies) and MLP, here 3 hidden layers of 12 with
 /// the encoding appended at layer 2, so the skip path is checked too.
 fn network(activation: Activation) -> NetworkConfig {
-    NetworkConfig { harmonic_freqs: 4, hidden_layers: 3, hidden_width: 12, skips: vec![2], activation }
+    NetworkConfig { harmonic_freqs: 4, hidden_layers: 3, hidden_width: 12, skips: vec![2], activation, hash_grid: None }
 }
 
 /// Weights for `cfg` in layer order, Kaiming-uniform so activations stay O(1) through the layers.
@@ -454,7 +454,7 @@ fn image_loss(
     (tape, vars, loss)
 }
 
-fn check_image_loss(selection: bool, learned_beta: bool) {
+fn check_image_loss(selection: bool, learned_beta: bool, hash_grid: bool) {
     let mut rng = Rng(21);
     // Small networks so that every weight's central difference stays cheap: trunk 2 x 8 with a 4-wide feature,
     // colour head 1 x 6 on the feature and the view direction's encoding, softplus (smooth, so no kink).
@@ -470,10 +470,25 @@ fn check_image_loss(selection: bool, learned_beta: bool) {
         colour_skips: vec![],
         direction_freqs: Some(1),
         normal_input: false,
+        // A grid of 3 levels (2, 3 and 6 cells a side: dense, dense, hashed into 32 rows) in front of the trunk.
+        hash_grid: hash_grid.then(|| HashGrid {
+            levels: 3,
+            features: 2,
+            log2_table: 5,
+            base_resolution: 2.0,
+            growth: 1.8,
+            bounds: [[-1.5; 3], [1.5; 3]],
+        }),
     };
-    let net =
-        RadianceNetwork::new(cfg, Init::Geometric { radius: 0.6 }, &mut rand_pcg::Pcg64::seed_from_u64(5)).unwrap();
+    // Geometric initialisation zeroes the weights that read the grid's features; the default one does not, so the
+    // table's derivatives are exercised.
+    let init = if hash_grid { Init::Default } else { Init::Geometric { radius: 0.6 } };
+    let net = RadianceNetwork::new(cfg, init, &mut rand_pcg::Pcg64::seed_from_u64(5)).unwrap();
     let mut weights: Vec<Array2<f64>> = net.params.iter().map(|p| p.value().mapv(f64::from)).collect();
+    if hash_grid {
+        // Table entries of order 1 rather than instant-NGP's 1e-4, so they matter to the loss.
+        weights[0] = rng.array(weights[0].dim(), -1.0, 1.0);
+    }
     if learned_beta {
         weights.push(Array2::from_elem((1, 1), 0.2 - 1e-4));
     }
@@ -512,22 +527,30 @@ fn check_image_loss(selection: bool, learned_beta: bool) {
     }
     let n: usize = weights.iter().map(|w| w.len()).sum();
     println!(
-        "image loss (selection: {selection}, learned beta: {learned_beta}): f64 vs FD max rel err {worst:.2e} over {n} weights"
+        "image loss (selection: {selection}, learned beta: {learned_beta}, hash grid: {hash_grid}): f64 vs FD max rel err {worst:.2e} over {n} weights"
     );
     assert!(worst <= TOL, "image loss gradient max rel err {worst:e}");
 }
 
 #[test]
 fn image_loss_matches_finite_differences() {
-    check_image_loss(false, false);
+    check_image_loss(false, false, false);
 }
 
 #[test]
 fn image_loss_of_selected_samples_matches_finite_differences() {
-    check_image_loss(true, false);
+    check_image_loss(true, false, false);
 }
 
 #[test]
 fn image_loss_with_a_learned_beta_matches_finite_differences() {
-    check_image_loss(true, true);
+    check_image_loss(true, true, false);
+}
+
+/// With a hash grid in front of the trunk: the table's derivatives through the colour term and, through the
+/// eikonal term, the mixed second derivative (the gradient with respect to the points, differentiated with
+/// respect to the table).
+#[test]
+fn image_loss_with_a_hash_grid_matches_finite_differences() {
+    check_image_loss(true, false, true);
 }

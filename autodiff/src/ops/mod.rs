@@ -4,6 +4,7 @@
 mod abs;
 mod add;
 mod affine;
+mod blend;
 mod broadcast_to;
 mod clamp;
 mod concat;
@@ -39,6 +40,7 @@ mod sub;
 mod sum;
 mod transpose;
 
+pub use blend::{Blend, Interpolator};
 pub use concat::concat;
 pub use relu_mlp::{relu_mlp, relu_mlp_fused, relu_mlp_ops};
 pub use select::where_;

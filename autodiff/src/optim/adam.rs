@@ -4,6 +4,10 @@ use ndarray::{Array2, Zip};
 /// Adam (Kingma & Ba 2015) with PyTorch's defaults and bias correction:
 /// `m = b1 m + (1 - b1) g`, `v = b2 v + (1 - b2) g^2`,
 /// `p -= lr (m / (1 - b1^t)) / (sqrt(v / (1 - b2^t)) + eps)`.
+///
+/// A sparse parameter ([`crate::Param::is_sparse`]) is updated lazily, as PyTorch's `SparseAdam`: a row whose
+/// gradient is zero this step keeps its value and moments (so the rows of a hash table that a step did not
+/// touch cost one read of their gradient, no arithmetic and no writes).
 pub struct Adam<T: Real> {
     /// Learning rate.
     pub lr: T,
@@ -68,7 +72,19 @@ impl<T: Real> Adam<T> {
         let step = self.lr / c1;
         let inv_c2 = one / c2;
         for ((p, m), v) in params.iter_mut().zip(&mut self.m).zip(&mut self.v) {
+            let sparse = p.is_sparse();
             let (value, grad) = p.value_and_grad_mut();
+            if sparse {
+                let rows = value.rows_mut().into_iter().zip(grad.rows()).zip(m.rows_mut()).zip(v.rows_mut());
+                for (((mut x, g), mut m), mut v) in rows.filter(|(((_, g), _), _)| g.iter().any(|&g| g != T::zero())) {
+                    Zip::from(&mut x).and(&g).and(&mut m).and(&mut v).for_each(|x, &g, m, v| {
+                        *m = b1 * *m + (one - b1) * g;
+                        *v = b2 * *v + (one - b2) * g * g;
+                        *x = *x - step * *m / ((*v * inv_c2).sqrt() + eps);
+                    });
+                }
+                continue;
+            }
             Zip::from(value).and(grad).and(m).and(v).for_each(|x, &g, m, v| {
                 *m = b1 * *m + (one - b1) * g;
                 *v = b2 * *v + (one - b2) * g * g;

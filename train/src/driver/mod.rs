@@ -69,8 +69,9 @@ pub trait Task {
     /// grid) is dropped here too and rebuilt on the next step: the run that goes on and the one resumed from this
     /// checkpoint then continue alike.
     fn checkpointed(&mut self) {}
-    /// One optimisation step: a batch, the loss, and its gradients left in the parameters.
-    fn step(&mut self, rng: &mut RunRng) -> Self::Losses;
+    /// One optimisation step after `steps` steps (schedules read it): a batch, the loss, and its gradients left in
+    /// the parameters.
+    fn step(&mut self, steps: u64, rng: &mut RunRng) -> Self::Losses;
     /// One step of pretraining (gradients in the parameters); returns its loss.
     fn pretrain_step(&mut self, rng: &mut RunRng) -> f32;
     /// Measures the model now (none when the task has nothing to measure against).
@@ -204,14 +205,14 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut stopped_by_time = false;
     let watch = Watch { window: cfg.health_window as usize, factor: cfg.health_factor };
     while epoch < cfg.num_epochs {
-        adam.lr = cfg.lr_at(epoch);
         // A resumed epoch that a time limit stopped goes on where it stopped, with its batches and its loss so far.
         let (todo, mut epoch_loss) = match partial.take() {
             Some(p) => (p.steps_left, (p.loss_sum, p.loss_steps)),
             None => (task.begin_epoch(&mut rng), (0.0f64, 0u32)),
         };
         for done in 1..=todo {
-            let l = task.step(&mut rng);
+            adam.lr = cfg.lr_at_step(epoch, steps);
+            let l = task.step(steps, &mut rng);
             let at = || format!("step {}", steps + 1);
             let terms = l.terms();
             if let Some(problem) = non_finite(&terms, task.params(), Check::Gradients) {

@@ -5,7 +5,7 @@
 
 use crate::config::{TrainingConfig, data_dir};
 use crate::data::posed::PosedOptions;
-use crate::model::{Activation, RadianceConfig};
+use crate::model::{Activation, HashGrid, RadianceConfig};
 use crate::{Error, Result};
 use nsr_render::config::{CamerasSection, SamplerSection, VolumeRendererSection};
 use serde::{Deserialize, Serialize};
@@ -102,6 +102,45 @@ pub struct RadianceSection {
     /// Hidden non-linearity.
     #[serde(default = "relu")]
     pub activation: Activation,
+    /// A multiresolution hash grid over `data.bounds` whose features the trunk sees before the harmonic
+    /// encoding (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hash_grid: Option<HashGridSection>,
+}
+
+/// The `implicit_function.hash_grid` keys, in instant-NGP's names.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HashGridSection {
+    /// Grid levels.
+    pub n_levels: usize,
+    /// Learned features per corner and level.
+    pub n_features_per_level: usize,
+    /// `log2` of each level's table rows.
+    pub log2_hashmap_size: u32,
+    /// Cells along each side of the box at the coarsest level.
+    pub base_resolution: f64,
+    /// Resolution factor between consecutive levels.
+    pub per_level_scale: f64,
+    /// Coarse to fine: only the coarsest this many levels learn at first (absent: all of them)...
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start_levels: Option<usize>,
+    /// ... and one more level starts every this many steps.
+    #[serde(default)]
+    pub level_every_steps: u64,
+}
+
+impl HashGridSection {
+    /// Levels that learn at the step after `steps` steps (coarse to fine).
+    pub fn active_levels(&self, steps: u64) -> usize {
+        match self.start_levels {
+            None => self.n_levels,
+            Some(start) => {
+                let added = steps.checked_div(self.level_every_steps).unwrap_or(u64::MAX);
+                (start as u64).saturating_add(added).min(self.n_levels as u64) as usize
+            }
+        }
+    }
 }
 
 fn scene_bounds() -> [[f32; 3]; 2] {
@@ -121,8 +160,8 @@ fn is_default(c: &CamerasSection) -> bool {
 }
 
 impl RadianceSection {
-    /// The networks this section describes.
-    pub fn network(&self) -> RadianceConfig {
+    /// The networks this section describes; a hash grid spans `bounds`.
+    pub fn network(&self, bounds: [[f32; 3]; 2]) -> RadianceConfig {
         RadianceConfig {
             harmonic_freqs: self.n_harmonic_functions_xyz,
             trunk_layers: self.n_layers_distance,
@@ -135,6 +174,14 @@ impl RadianceSection {
             colour_skips: self.append_color.clone(),
             direction_freqs: self.n_harmonic_functions_dir,
             normal_input: self.color_normal,
+            hash_grid: self.hash_grid.as_ref().map(|h| HashGrid {
+                levels: h.n_levels,
+                features: h.n_features_per_level,
+                log2_table: h.log2_hashmap_size,
+                base_resolution: h.base_resolution,
+                growth: h.per_level_scale,
+                bounds,
+            }),
         }
     }
 }
@@ -169,7 +216,23 @@ impl ImagesConfig {
         self.renderer.settings(&self.sampler)?;
         self.sampler.validate_skipping()?;
         self.training.validate()?;
-        self.implicit_function.network().validate("implicit_function")
+        self.network().validate("implicit_function")?;
+        if let Some(h) = &self.implicit_function.hash_grid
+            && let Some(start) = h.start_levels
+        {
+            if !(1..=h.n_levels).contains(&start) {
+                return bad("implicit_function.hash_grid.start_levels", format!("1 to n_levels, got {start}"));
+            }
+            if start < h.n_levels && h.level_every_steps == 0 {
+                return bad("implicit_function.hash_grid.level_every_steps", "steps >= 1 between levels".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// The networks of `implicit_function` (a hash grid spans `data.bounds`).
+    pub fn network(&self) -> RadianceConfig {
+        self.implicit_function.network(self.data.bounds)
     }
 
     /// The scene box (`data.bounds`).
@@ -198,5 +261,25 @@ impl ImagesConfig {
             holdout_every: self.data.holdout_every,
             seed: self.seed,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::HashGridSection;
+
+    #[test]
+    fn levels_start_coarse_to_fine() {
+        let h = HashGridSection {
+            n_levels: 16,
+            n_features_per_level: 2,
+            log2_hashmap_size: 16,
+            base_resolution: 16.0,
+            per_level_scale: 1.26,
+            start_levels: Some(4),
+            level_every_steps: 100,
+        };
+        assert_eq!([0, 99, 100, 1150, 5000].map(|s| h.active_levels(s)), [4, 4, 5, 15, 16]);
+        assert_eq!(HashGridSection { start_levels: None, ..h }.active_levels(0), 16);
     }
 }

@@ -127,7 +127,7 @@ impl FrozenField {
         };
         let cfg = &self.layout.config;
         let n = points.nrows();
-        let encoded = cfg.encoding().encode(points.view());
+        let encoded = cfg.point_encoding().encode(&self.weights, points.view());
         let mut out = Array2::zeros((n, trunk.outputs()));
         trunk.forward(encoded.view(), out.view_mut());
         let direction = cfg.direction_freqs.map(|freqs| Harmonic { freqs }.encode(dirs.view()));

@@ -12,7 +12,7 @@ mod step;
 mod task;
 pub mod views;
 
-pub use config::{ImagesConfig, ImagesData, RadianceSection};
+pub use config::{HashGridSection, ImagesConfig, ImagesData, RadianceSection};
 pub use density::{BETA_PARAM, TrainedDensity};
 pub use field::{EmptySpace, FrozenField, TapeField, empty_margin};
 pub use previews::{render_colour, render_geometry};

@@ -174,7 +174,7 @@ fn bg_f32<T: Real>(bg: [T; 3], ch: usize) -> f32 {
 
 /// Whether the geometry terms can take the fused pass: a ReLU trunk (skips are fine).
 pub fn fused_geometry_applies(net: &RadianceNetwork) -> bool {
-    net.config().activation == Activation::Relu
+    net.config().activation == Activation::Relu && net.config().hash_grid.is_none()
 }
 
 /// The losses and their gradients, left in the network's parameters: the colour term on the tape (every sample,

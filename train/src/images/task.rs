@@ -60,12 +60,22 @@ pub struct ImagesTask {
     /// built.
     empty: Option<EmptySpace>,
     empty_age: usize,
+    /// Rays the next step draws: `training.batch_size`, or with `sampler.samples_per_step` as many as kept that
+    /// many samples the step before (reset at every checkpoint, as a run resumed from it starts).
+    rays: usize,
 }
 
 /// The occupancy grid training skips samples with: coarser than the tracer's (it is rebuilt every
 /// `sampler.occupancy_interval` steps), 32 cells along the scene box split 2 ways where the surface may be.
 fn training_grid() -> GridSettings {
     GridSettings { resolution: 32, subdivision: 2, ..GridSettings::default() }
+}
+
+/// Rays for the next step to keep about `target` samples, when `rays` kept `kept`: in proportion, at most doubling or
+/// halving a step (the kept count follows the geometry, which changes slowly) and within 64 to 2^20 rays.
+fn rays_for(target: usize, rays: usize, kept: usize) -> usize {
+    let want = (rays as f64 * target as f64 / kept.max(1) as f64).round() as usize;
+    want.clamp(rays / 2, rays * 2).clamp(64, 1 << 20)
 }
 
 /// The timeline's measurement: PSNR on the held-out views.
@@ -122,7 +132,7 @@ impl ImagesTask {
         let [w, h] = cfg.data.image_size;
         let cameras = cfg.cameras.turntable(Turntable::VOLUME).cameras(w, h)?;
         let t = &cfg.training;
-        let mut net = RadianceNetwork::new(cfg.implicit_function.network(), t.init, rng)?;
+        let mut net = RadianceNetwork::new(cfg.network(), t.init, rng)?;
         let density = TrainedDensity::new(&cfg.renderer, settings.density, &mut net.params)?;
         Ok(ImagesTask {
             bounds: Aabb::new(Vec3::from(t.bounds[0]), Vec3::from(t.bounds[1])),
@@ -141,6 +151,7 @@ impl ImagesTask {
             cameras,
             empty: None,
             empty_age: 0,
+            rays: t.batch_size,
         })
     }
 
@@ -193,6 +204,71 @@ impl ImagesTask {
             renders.iter().zip(held).map(|(r, v)| psnr(r, v.image())).collect::<std::result::Result<Vec<_>, _>>()?;
         let mean = mean_psnr(renders.iter().zip(held).map(|(r, v)| (&r[..], v.image())))?;
         Ok(Some(ImagesEvaluation { psnr: mean, views }))
+    }
+
+    /// Coarse to fine: the table rows of levels `active..` get no gradient, so (the table being a sparse
+    /// parameter) Adam leaves them at their initial values, within 1e-4 of zero, until their level starts.
+    fn freeze_levels_from(&mut self, active: usize) {
+        let Some(grid) = &self.net.config().hash_grid else { return };
+        let start = active * grid.table_rows();
+        let table = self.net.params.iter_mut().next().expect("the table is the first parameter");
+        table.grad_mut().slice_mut(nsr_autodiff::ndarray::s![start.., ..]).fill(0.0);
+    }
+
+    /// A step with every level's gradient.
+    fn step_all_levels(&mut self, rng: &mut RunRng) -> ImageLosses {
+        let n = self.cfg.training.batch_size;
+        let random = if self.cfg.has_surface() { n } else { 0 };
+        let (rays, stratified) = (self.rays, self.settings.stratified());
+        let mut batch = ImageBatch::draw(&self.data, &stratified, &self.bounds, rays, random, rng);
+        let (bg, fused) = (self.settings.background, self.fused());
+        // Passes without a tape see beta as it stands.
+        let density = self.density.current(&self.net.params);
+        let (skipping, fine) = (self.skipping(), self.settings.n_importance);
+        if !skipping && fine == 0 {
+            return tape_step(&mut self.net, &batch, None, &self.density, &self.weights, bg, fused);
+        }
+        let sampler = &self.cfg.sampler;
+        if skipping && (self.empty.is_none() || self.empty_age >= sampler.occupancy_interval) {
+            let settings = VolumeSettings { density, ..self.settings };
+            let margin = empty_margin(&settings, sampler.skip_below);
+            self.empty = Some(EmptySpace::build(&self.net, self.scene, training_grid(), margin));
+            self.empty_age = 0;
+        }
+        self.empty_age += 1;
+        // The trunk's geometry output without a tape: the coarse passes of importance sampling and selection.
+        let coarse = NeuralSdf::new(&self.net.distance_network(), self.scene);
+        let empty = self.empty.as_ref().filter(|_| skipping);
+        if fine > 0 {
+            let tau = coarse_tau(&coarse, empty, &density, &batch.rays, &batch.samples, self.settings.termination);
+            let (near, far) = (self.settings.min_depth, self.settings.max_depth);
+            batch.samples = importance(&batch.samples, &weights(&tau), fine, near, far, Some(rng));
+        }
+        let selection = skipping.then(|| {
+            let (rays, samples) = (&batch.rays, &batch.samples);
+            Selection::coarse(&coarse, empty, &density, rays, samples, sampler.skip_below, sampler.skip_behind)
+        });
+        if let (Some(target), Some(sel)) = (sampler.samples_per_step, &selection) {
+            self.rays = rays_for(target, rays, sel.kept.len());
+        }
+        tape_step(&mut self.net, &batch, selection.as_ref(), &self.density, &self.weights, bg, fused)
+    }
+
+    fn finish_run(&mut self) -> Result<ImagesOutcome> {
+        let field = self.frozen();
+        let (mesh, mesh_triangles) = if self.cfg.has_surface() {
+            let sdf = NeuralSdf::new(&self.net.distance_network(), self.scene);
+            let mesh = MarchingCubes::new(self.cfg.training.mesh_resolution, self.scene).extract(&sdf)?;
+            let path = self.out.join("part_3.ply");
+            save_ply(&mesh, &path, PlyFormat::BinaryLittleEndian)?;
+            (Some(path), mesh.triangles.len())
+        } else {
+            (None, 0)
+        };
+        let held_out = self.held_out_psnr(&field)?;
+        self.render_to(&field)?;
+        let beta = self.density.beta(&self.net.params);
+        Ok(ImagesOutcome { selection: self.data.selection().clone(), held_out, mesh, mesh_triangles, beta })
     }
 
     fn render_to(&self, field: &FrozenField) -> Result<PathBuf> {
@@ -252,42 +328,18 @@ impl Task for ImagesTask {
     }
 
     fn checkpointed(&mut self) {
-        // A run resumed from this checkpoint builds its grid from these parameters on its first step; so does this one.
+        // A run resumed from this checkpoint builds its grid from these parameters on its first step and draws
+        // `batch_size` rays; so does this one.
         self.empty = None;
+        self.rays = self.cfg.training.batch_size;
     }
 
-    fn step(&mut self, rng: &mut RunRng) -> ImageLosses {
-        let n = self.cfg.training.batch_size;
-        let random = if self.cfg.has_surface() { n } else { 0 };
-        let mut batch = ImageBatch::draw(&self.data, &self.settings.stratified(), &self.bounds, n, random, rng);
-        let (bg, fused) = (self.settings.background, self.fused());
-        // Passes without a tape see beta as it stands.
-        let density = self.density.current(&self.net.params);
-        let (skipping, fine) = (self.skipping(), self.settings.n_importance);
-        if !skipping && fine == 0 {
-            return tape_step(&mut self.net, &batch, None, &self.density, &self.weights, bg, fused);
+    fn step(&mut self, steps: u64, rng: &mut RunRng) -> ImageLosses {
+        let losses = self.step_all_levels(rng);
+        if let Some(h) = &self.cfg.implicit_function.hash_grid {
+            self.freeze_levels_from(h.active_levels(steps));
         }
-        let sampler = &self.cfg.sampler;
-        if skipping && (self.empty.is_none() || self.empty_age >= sampler.occupancy_interval) {
-            let settings = VolumeSettings { density, ..self.settings };
-            let margin = empty_margin(&settings, sampler.skip_below);
-            self.empty = Some(EmptySpace::build(&self.net, self.scene, training_grid(), margin));
-            self.empty_age = 0;
-        }
-        self.empty_age += 1;
-        // The trunk's geometry output without a tape: the coarse passes of importance sampling and selection.
-        let coarse = NeuralSdf::new(&self.net.distance_network(), self.scene);
-        let empty = self.empty.as_ref().filter(|_| skipping);
-        if fine > 0 {
-            let tau = coarse_tau(&coarse, empty, &density, &batch.rays, &batch.samples, self.settings.termination);
-            let (near, far) = (self.settings.min_depth, self.settings.max_depth);
-            batch.samples = importance(&batch.samples, &weights(&tau), fine, near, far, Some(rng));
-        }
-        let selection = skipping.then(|| {
-            let (rays, samples) = (&batch.rays, &batch.samples);
-            Selection::coarse(&coarse, empty, &density, rays, samples, sampler.skip_below, sampler.skip_behind)
-        });
-        tape_step(&mut self.net, &batch, selection.as_ref(), &self.density, &self.weights, bg, fused)
+        losses
     }
 
     fn pretrain_step(&mut self, rng: &mut RunRng) -> f32 {
@@ -304,19 +356,20 @@ impl Task for ImagesTask {
     }
 
     fn finish(&mut self) -> Result<ImagesOutcome> {
-        let field = self.frozen();
-        let (mesh, mesh_triangles) = if self.cfg.has_surface() {
-            let sdf = NeuralSdf::new(&self.net.distance_network(), self.scene);
-            let mesh = MarchingCubes::new(self.cfg.training.mesh_resolution, self.scene).extract(&sdf)?;
-            let path = self.out.join("part_3.ply");
-            save_ply(&mesh, &path, PlyFormat::BinaryLittleEndian)?;
-            (Some(path), mesh.triangles.len())
-        } else {
-            (None, 0)
-        };
-        let held_out = self.held_out_psnr(&field)?;
-        self.render_to(&field)?;
-        let beta = self.density.beta(&self.net.params);
-        Ok(ImagesOutcome { selection: self.data.selection().clone(), held_out, mesh, mesh_triangles, beta })
+        self.finish_run()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rays_for;
+
+    #[test]
+    fn batches_follow_their_samples_within_a_factor_of_two_a_step() {
+        assert_eq!(rays_for(65536, 2048, 32768), 4096);
+        assert_eq!(rays_for(65536, 2048, 16384), 4096, "at most doubling");
+        assert_eq!(rays_for(65536, 2048, 200_000), 1024, "at most halving");
+        assert_eq!(rays_for(65536, 2048, 0), 4096, "a step that kept nothing doubles");
+        assert_eq!(rays_for(100, 100, 1000), 64, "never below 64 rays");
     }
 }

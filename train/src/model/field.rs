@@ -46,8 +46,9 @@ impl NeuralSdf {
     pub fn new(net: &SdfNetwork, bounds: Aabb) -> Self {
         let (config, mlp) = (net.config.clone(), net.mlp.clone());
         let weights: Vec<Array2<f32>> = net.params.iter().map(|p| p.value().clone()).collect();
+        let k = config.point_encoding().params();
         let stack = (config.activation == Activation::Relu && config.skips.is_empty()).then(|| {
-            let relu = mlp.relu_mlp(&weights);
+            let relu = mlp.relu_mlp(&weights[k..]);
             let last = relu.layers.len() - 1;
             let layers: Vec<Dense<'_>> = relu
                 .layers
@@ -65,14 +66,16 @@ impl NeuralSdf {
         &self.config
     }
 
-    /// The weights in layer order (`w0, b0, w1, b1, ...`; `in x out` weights, `1 x out` biases).
+    /// The weights in order (a hash grid's table first, then `w0, b0, w1, b1, ...`; `in x out` weights, `1 x out`
+    /// biases).
     pub fn weights(&self) -> &[Array2<f32>] {
         &self.weights
     }
 
-    /// Whether the fused paths apply: ReLU (the fused inference path also needs no skips).
+    /// Whether the fused gradient path applies: ReLU on the harmonic encoding alone (the fused inference path also
+    /// needs no skips).
     fn is_relu(&self) -> bool {
-        self.config.activation == Activation::Relu
+        self.config.activation == Activation::Relu && self.config.hash_grid.is_none()
     }
 
     fn points_array(points: Points<'_>, range: std::ops::Range<usize>) -> Array2<f32> {
@@ -83,12 +86,17 @@ impl NeuralSdf {
     }
 
     fn relu_mlp(&self) -> ReluMlp<'_> {
-        self.mlp.relu_mlp(&self.weights)
+        self.mlp.relu_mlp(&self.weights[self.config.point_encoding().params()..])
     }
 
     /// Distances of a plain ReLU stack through the fused inference path, inputs in this thread's buffers.
     fn distances_fused(&self, stack: &DenseStack, points: Points<'_>, out: &mut [f32]) {
         let n = points.len();
+        if self.config.hash_grid.is_some() {
+            let e = self.config.point_encoding().encode(&self.weights, Self::points_array(points, 0..n).view());
+            stack.forward(e.view(), ArrayViewMut2::from_shape((n, 1), out).expect("one distance per row"));
+            return;
+        }
         let h = self.config.encoding();
         // Taken out of the thread-local for the call: the forward pass forks, and while it waits this thread may
         // run another tracer band that lands here again (which then starts from fresh buffers).
@@ -227,7 +235,8 @@ mod tests {
     use rand_pcg::Pcg64;
 
     fn field(skips: Vec<usize>, activation: Activation) -> NeuralSdf {
-        let cfg = NetworkConfig { harmonic_freqs: 3, hidden_layers: 3, hidden_width: 32, skips, activation };
+        let cfg =
+            NetworkConfig { harmonic_freqs: 3, hidden_layers: 3, hidden_width: 32, skips, activation, hash_grid: None };
         let net = SdfNetwork::new(cfg, Init::Geometric { radius: 0.5 }, &mut Pcg64::seed_from_u64(5)).unwrap();
         NeuralSdf::new(&net, Aabb::new(Vec3::repeat(-1.0), Vec3::repeat(1.0)))
     }

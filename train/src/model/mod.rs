@@ -4,13 +4,17 @@
 
 mod encoding;
 mod field;
+mod hash_grid;
 mod mlp;
 mod network;
+mod point_encoding;
 mod radiance;
 mod sincos;
 
 pub use encoding::Harmonic;
 pub use field::NeuralSdf;
+pub use hash_grid::HashGrid;
 pub use mlp::{Activation, Init, Mlp, bias_name, weight_name};
 pub use network::{NetworkConfig, SdfNetwork, forward_var};
+pub use point_encoding::{PointEncoding, TABLE_NAME};
 pub use radiance::{COLOUR_PREFIX, RadianceConfig, RadianceLayout, RadianceNetwork, RadianceOutput};

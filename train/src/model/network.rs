@@ -3,7 +3,7 @@
 //! Its parameters are the MLP's under no prefix (`layers.{l}.weight`, `layers.{l}.bias` for `l = 0 ..=
 //! hidden_layers`): the names checkpoints store.
 
-use super::{Activation, Harmonic, Init, Mlp};
+use super::{Activation, Harmonic, HashGrid, Init, Mlp, PointEncoding, TABLE_NAME};
 use crate::{Error, Result};
 use nsr_autodiff::fused::ReluMlp;
 use nsr_autodiff::{ParamSet, Real, Var};
@@ -24,12 +24,22 @@ pub struct NetworkConfig {
     pub skips: Vec<usize>,
     /// Hidden non-linearity.
     pub activation: Activation,
+    /// A hash grid whose features come before the harmonic encoding (its table is the first parameter).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hash_grid: Option<HashGrid>,
 }
 
 impl NetworkConfig {
     /// The SPEC `points` network: 4 frequencies, 6 x 128 ReLU, no skips.
     pub fn spec_points() -> Self {
-        Self { harmonic_freqs: 4, hidden_layers: 6, hidden_width: 128, skips: Vec::new(), activation: Activation::Relu }
+        Self {
+            harmonic_freqs: 4,
+            hidden_layers: 6,
+            hidden_width: 128,
+            skips: Vec::new(),
+            activation: Activation::Relu,
+            hash_grid: None,
+        }
     }
 
     /// Checks the ranges, naming the config key (under `prefix`) of the first bad value.
@@ -50,6 +60,9 @@ impl NetworkConfig {
         if let Some(&s) = self.skips.iter().find(|&&s| s == 0 || s >= self.hidden_layers) {
             return bad("append_distance", format!("hidden layer indices in 1..{}, got {s}", self.hidden_layers));
         }
+        if let Some(grid) = &self.hash_grid {
+            grid.validate(&format!("{prefix}.hash_grid"))?;
+        }
         if let Activation::Softplus { beta } = self.activation
             && !(beta.is_finite() && beta > 0.0)
         {
@@ -58,15 +71,20 @@ impl NetworkConfig {
         Ok(())
     }
 
-    /// The input encoding.
+    /// The harmonic part of the input encoding (all of it without a hash grid).
     pub fn encoding(&self) -> Harmonic {
         Harmonic { freqs: self.harmonic_freqs }
+    }
+
+    /// The whole input encoding.
+    pub fn point_encoding(&self) -> PointEncoding {
+        PointEncoding { harmonic: self.encoding(), hash: self.hash_grid.clone() }
     }
 
     /// The MLP after the encoding.
     pub fn mlp(&self) -> Mlp {
         Mlp {
-            inputs: self.encoding().width(),
+            inputs: self.point_encoding().width(),
             outputs: 1,
             hidden_layers: self.hidden_layers,
             hidden_width: self.hidden_width,
@@ -81,7 +99,8 @@ impl NetworkConfig {
     }
 }
 
-/// A distance network: its shape and its parameters (`w0, b0, w1, b1, ...`).
+/// A distance network: its shape and its parameters (the hash grid's table if it has one, then `w0, b0, w1, b1,
+/// ...`).
 pub struct SdfNetwork {
     /// The shape.
     pub config: NetworkConfig,
@@ -97,6 +116,9 @@ impl SdfNetwork {
         config.validate("implicit_function")?;
         let mlp = config.mlp();
         let mut params = ParamSet::new();
+        if let Some(grid) = &config.hash_grid {
+            params.add_sparse(TABLE_NAME, grid.init_table(rng)).expect("the first parameter");
+        }
         // The encoding's last three features are the raw coordinates.
         let f = mlp.inputs;
         mlp.add_params("", init, f - 3..f, &mut params, rng)?;
@@ -105,14 +127,16 @@ impl SdfNetwork {
 
     /// The weights as the fused ReLU passes take them.
     pub fn relu_mlp(&self) -> ReluMlp<'_> {
-        self.mlp.relu_mlp(self.params.iter().map(|p| p.value()))
+        self.mlp.relu_mlp(self.params.iter().skip(self.config.point_encoding().params()).map(|p| p.value()))
     }
 }
 
 /// The network on a tape: distances (`N x 1`) at points `x` (`N x 3`) with weights `w` (`w0, b0, ...`, as leaves
 /// or constants). Generic over the float so f64 gradient checks run the same code.
-pub fn forward_var<T: Real>(config: &NetworkConfig, w: &[Var<T>], x: &Var<T>) -> Var<T> {
-    config.mlp().forward_var(w, &config.encoding().encode_var(x))
+pub fn forward_var<T: Real + 'static>(config: &NetworkConfig, w: &[Var<T>], x: &Var<T>) -> Var<T> {
+    let encoding = config.point_encoding();
+    let k = encoding.params();
+    config.mlp().forward_var(&w[k..], &encoding.encode_var(&w[..k], x))
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@
 //! The trunk's geometry output alone is a distance network ([`RadianceNetwork::distance_network`]), so meshing and
 //! sphere tracing take a trained VolSDF model as they take a points fit.
 
-use super::{Activation, Harmonic, Init, Mlp, NetworkConfig, SdfNetwork};
+use super::{Activation, Harmonic, HashGrid, Init, Mlp, NetworkConfig, PointEncoding, SdfNetwork, TABLE_NAME};
 use crate::{Error, Result};
 use nsr_autodiff::ndarray::{Array2, s};
 use nsr_autodiff::{ParamSet, Real, Var, concat, grad};
@@ -43,6 +43,9 @@ pub struct RadianceConfig {
     pub direction_freqs: Option<usize>,
     /// Whether the colour head sees the unit normal (the normalised gradient of the geometry).
     pub normal_input: bool,
+    /// A hash grid whose features come before the point's harmonic encoding (its table is the first parameter).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hash_grid: Option<HashGrid>,
 }
 
 impl RadianceConfig {
@@ -61,18 +64,24 @@ impl RadianceConfig {
             colour_skips: Vec::new(),
             direction_freqs: None,
             normal_input: false,
+            hash_grid: None,
         }
     }
 
-    /// The point's encoding.
+    /// The harmonic part of the point's encoding (all of it without a hash grid).
     pub fn encoding(&self) -> Harmonic {
         Harmonic { freqs: self.harmonic_freqs }
+    }
+
+    /// The point's whole encoding.
+    pub fn point_encoding(&self) -> PointEncoding {
+        PointEncoding { harmonic: self.encoding(), hash: self.hash_grid.clone() }
     }
 
     /// The trunk's MLP (its first output the geometry, then the feature).
     pub fn trunk(&self) -> Mlp {
         Mlp {
-            inputs: self.encoding().width(),
+            inputs: self.point_encoding().width(),
             outputs: 1 + self.feature_width,
             hidden_layers: self.trunk_layers,
             hidden_width: self.trunk_width,
@@ -102,6 +111,7 @@ impl RadianceConfig {
             hidden_width: self.trunk_width,
             skips: self.trunk_skips.clone(),
             activation: self.activation,
+            hash_grid: self.hash_grid.clone(),
         }
     }
 
@@ -152,9 +162,9 @@ impl RadianceLayout {
     /// network's parameters in order (leaves or constants). With a normal input, `points` must be tracked: the
     /// normal is the gradient of the geometry with respect to it, recorded so the loss reaches the weights
     /// through it.
-    pub fn forward_var<T: Real>(&self, w: &[Var<T>], points: &Var<T>, dirs: &Var<T>) -> RadianceOutput<T> {
+    pub fn forward_var<T: Real + 'static>(&self, w: &[Var<T>], points: &Var<T>, dirs: &Var<T>) -> RadianceOutput<T> {
         let cfg = &self.config;
-        let out = self.trunk.forward_fused(&w[self.trunk_params.clone()], &cfg.encoding().encode_var(points));
+        let out = self.trunk_var(w, points);
         let geometry = out.slice(1, 0, 1);
         let mut inputs = vec![out.slice(1, 1, 1 + cfg.feature_width)];
         if let Some(freqs) = cfg.direction_freqs {
@@ -171,9 +181,15 @@ impl RadianceLayout {
     }
 
     /// The geometry value alone (`N x 1`) at `points`: the trunk without the colour head.
-    pub fn geometry_var<T: Real>(&self, w: &[Var<T>], points: &Var<T>) -> Var<T> {
-        let out = self.trunk.forward_fused(&w[self.trunk_params.clone()], &self.config.encoding().encode_var(points));
-        out.slice(1, 0, 1)
+    pub fn geometry_var<T: Real + 'static>(&self, w: &[Var<T>], points: &Var<T>) -> Var<T> {
+        self.trunk_var(w, points).slice(1, 0, 1)
+    }
+
+    /// The trunk's outputs at `points`: the encoding (with its table, the parameters before the trunk's) and the
+    /// MLP.
+    fn trunk_var<T: Real + 'static>(&self, w: &[Var<T>], points: &Var<T>) -> Var<T> {
+        let encoded = self.config.point_encoding().encode_var(&w[..self.trunk_params.start], points);
+        self.trunk.forward_fused(&w[self.trunk_params.clone()], &encoded)
     }
 
     /// Positions of the trunk's and the colour head's parameters.
@@ -200,6 +216,9 @@ impl RadianceNetwork {
         config.validate("implicit_function")?;
         let (trunk, colour) = (config.trunk(), config.colour());
         let mut params = ParamSet::new();
+        if let Some(grid) = &config.hash_grid {
+            params.add_sparse(TABLE_NAME, grid.init_table(rng)).expect("the first parameter");
+        }
         let f = trunk.inputs;
         let trunk_params = trunk.add_params("", init, f - 3..f, &mut params, rng)?;
         let colour_params = colour.add_params(COLOUR_PREFIX, Init::Default, 0..0, &mut params, rng)?;
@@ -212,7 +231,7 @@ impl RadianceNetwork {
     }
 
     /// [`RadianceLayout::forward_var`].
-    pub fn forward_var<T: Real>(&self, w: &[Var<T>], points: &Var<T>, dirs: &Var<T>) -> RadianceOutput<T> {
+    pub fn forward_var<T: Real + 'static>(&self, w: &[Var<T>], points: &Var<T>, dirs: &Var<T>) -> RadianceOutput<T> {
         self.layout.forward_var(w, points, dirs)
     }
 

@@ -112,6 +112,7 @@ impl ImplicitConfig {
             hidden_width: self.n_hidden_neurons_distance,
             skips: self.append_distance.clone(),
             activation: self.activation,
+            hash_grid: None,
         }
     }
 }

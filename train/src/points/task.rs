@@ -250,7 +250,7 @@ impl Task for PointsTask {
         Ok(())
     }
 
-    fn step(&mut self, rng: &mut RunRng) -> Losses {
+    fn step(&mut self, _steps: u64, rng: &mut RunRng) -> Losses {
         let idx = self.batches.pop().expect("begin_epoch drew this epoch's batches");
         let surface = gather(&self.clouds.train.points, &idx);
         let normals = self.clouds.train.normals.as_ref().filter(|_| self.weights.normal > 0.0);

@@ -1,0 +1,67 @@
+//! W5's fast recipe, `volsdf_fast`: one training step (2048 rays, the samples whose density matters, 2048 eikonal
+//! points, one Adam update) and one 128 x 128 held-out view of the lego (`../shared/data`, or `$NSR_DATA`). Timed
+//! from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a step's cost follows the geometry, and
+//! a fresh network's thick shell keeps several times the samples of a trained one), else after 200 steps from
+//! the geometric initialisation. Every timed step starts from the same weights (restored outside the timing).
+//!
+//! `cargo bench -p nsr-train --bench w5`
+
+mod common;
+
+use common::{lego_config, time_steps};
+use criterion::{Criterion, criterion_group, criterion_main};
+use nsr_autodiff::ndarray::Array2;
+use nsr_autodiff::optim::Adam;
+use nsr_render::volume::render_image;
+use nsr_train::RunRng;
+use nsr_train::checkpoint::{load_checkpoint, load_params};
+use nsr_train::driver::Task;
+use nsr_train::images::{ImagesConfig, ImagesTask};
+use rand::SeedableRng;
+use std::hint::black_box;
+use std::time::Duration;
+
+/// Steps before the timing when no checkpoint is given.
+const WARM_UP: u64 = 200;
+
+/// The step count the timed steps claim: past every schedule (all grid levels active).
+const TRAINED: u64 = 1 << 40;
+
+
+/// The task from the checkpoint or after the warm-up, with its optimiser and generator.
+fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
+    let mut rng = RunRng::seed_from_u64(cfg.seed);
+    let out = std::env::temp_dir().join(format!("nsr-w5-{}", std::process::id()));
+    let mut task = ImagesTask::new(cfg, &out, &mut rng).expect("the volsdf_fast task");
+    let mut adam = Adam::new(cfg.training.lr);
+    let warm_up = match std::env::var_os("NSR_W5_CHECKPOINT") {
+        Some(path) => {
+            let ckpt = load_checkpoint(std::path::Path::new(&path)).expect("NSR_W5_CHECKPOINT loads");
+            load_params(task.params_mut(), &ckpt.weights, std::path::Path::new(&path)).expect("volsdf_fast networks");
+            3
+        }
+        None => WARM_UP,
+    };
+    for k in 0..warm_up {
+        task.step(k, &mut rng);
+        adam.step(task.params_mut());
+    }
+    (task, adam, rng)
+}
+
+fn w5(c: &mut Criterion) {
+    let Some(cfg) = lego_config("w5", "volsdf_fast") else { return };
+    let mut g = c.benchmark_group("w5");
+    g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(2));
+    let (mut task, mut adam, mut rng) = warmed(&cfg);
+    let start: Vec<Array2<f32>> = task.params().iter().map(|p| p.value().clone()).collect();
+    g.bench_function("volsdf_fast_step", |b| time_steps(b, &mut task, &mut adam, &mut rng, &start, TRAINED));
+    let field = task.frozen();
+    let view = &task.data().held_out_views()[0];
+    let settings = task.settings();
+    g.bench_function("render_view_128", |b| b.iter(|| black_box(render_image(&field, view.camera(), &settings))));
+    g.finish();
+}
+
+criterion_group!(benches, w5);
+criterion_main!(benches);
