@@ -5,9 +5,9 @@ use crate::render_job::RenderConfig;
 use crate::scene::AnalyticScene;
 use anyhow::{Context, Result, bail};
 use nsr_render::mesh::MarchingCubes;
-use nsr_train::data::posed::{PosedDataset, PosedOptions, load_cameras};
+use nsr_train::data::posed::{PosedDataset, PosedOptions, PosedView, load_cameras};
 use nsr_train::eval::{ChamferOptions, ReferenceSurface, SSIM_WINDOW, chamfer_mesh, chamfer_points};
-use nsr_train::images::views::ViewRenderer;
+use nsr_train::images::views::{ViewRenderer, ViewScore};
 use nsr_train::images::{ImagesConfig, load_networks, train_images};
 use nsr_train::model::NeuralSdf;
 use std::path::Path;
@@ -25,7 +25,7 @@ pub fn run(cfg: ImagesConfig, out: &Path) -> Result<()> {
         s.epochs,
         s.steps,
         s.seconds,
-        if s.stopped_by_time { " (stopped by training.max_seconds)" } else { "" },
+        if s.stopped_by_time { " (stopped by training.max_seconds or max_steps)" } else { "" },
         s.losses.map_or("n/a (no step taken)".to_string(), |l| format!("{:.5}", l.total)),
         out.display()
     );
@@ -82,16 +82,7 @@ pub fn eval_views(checkpoint: &Path, transforms: &Path, size: Option<[usize; 2]>
         ..saved.images.posed_options()
     };
     let data = PosedDataset::load(dir, &options)?;
-    let mut scores = Vec::new();
-    for view in data.train_views() {
-        let s =
-            renderer.score(view).with_context(|| format!("{}: view {}", transforms.display(), view.file_index()))?;
-        println!("view {} ({}): PSNR {:.2} dB, SSIM {:.4}", s.index, s.image.display(), s.psnr, s.ssim);
-        scores.push(s);
-    }
-    let n = scores.len() as f64;
-    let psnr = scores.iter().map(|s| s.psnr).sum::<f64>() / n;
-    let ssim = scores.iter().map(|s| s.ssim).sum::<f64>() / n;
+    let (scores, psnr, ssim) = score_views(&renderer, data.train_views(), transforms)?;
     let report = serde_json::json!({
         "checkpoint": checkpoint, "transforms": transforms, "image_size": [w, h], "views": scores,
         "psnr": psnr, "ssim": ssim,
@@ -99,6 +90,37 @@ pub fn eval_views(checkpoint: &Path, transforms: &Path, size: Option<[usize; 2]>
     write_json(json, &report)?;
     println!("mean over {} views: PSNR {psnr:.2} dB, SSIM {ssim:.4} -> {}", scores.len(), json.display());
     Ok(())
+}
+
+/// Every view of `views` (from `source`) rendered and scored, printed one a line: the scores and their mean PSNR
+/// and SSIM.
+fn score_views(renderer: &ViewRenderer, views: &[PosedView], source: &Path) -> Result<(Vec<ViewScore>, f64, f64)> {
+    let mut scores = Vec::new();
+    for view in views {
+        let s = renderer.score(view).with_context(|| format!("{}: view {}", source.display(), view.file_index()))?;
+        println!("view {} ({}): PSNR {:.2} dB, SSIM {:.4}", s.index, s.image.display(), s.psnr, s.ssim);
+        scores.push(s);
+    }
+    let n = scores.len() as f64;
+    let psnr = scores.iter().map(|s| s.psnr).sum::<f64>() / n;
+    let ssim = scores.iter().map(|s| s.ssim).sum::<f64>() / n;
+    Ok((scores, psnr, ssim))
+}
+
+/// Mean PSNR and SSIM of the checkpoint's renders of its run's held-out views (`data.holdout_every`), as training
+/// loaded them; none when the run held out no view or its views are smaller than the SSIM window.
+pub fn held_out_scores(checkpoint: &Path) -> Result<Option<(f64, f64)>> {
+    let (renderer, saved) = ViewRenderer::load(checkpoint)?;
+    let [w, h] = saved.images.data.image_size;
+    if w < SSIM_WINDOW || h < SSIM_WINDOW {
+        return Ok(None);
+    }
+    let data = PosedDataset::load(&saved.images.dataset_dir(), &saved.images.posed_options())?;
+    if data.held_out_views().is_empty() {
+        return Ok(None);
+    }
+    let (_, psnr, ssim) = score_views(&renderer, data.held_out_views(), data.json_path())?;
+    Ok(Some((psnr, ssim)))
 }
 
 /// The folder and split of a `transforms_<split>.json`.

@@ -9,6 +9,7 @@ mod job;
 mod points_job;
 mod render_job;
 mod scene;
+mod study;
 mod trained;
 
 use anyhow::{Result, bail};
@@ -106,6 +107,10 @@ enum Command {
     /// checkpoint's renders against posed images; with --scene, the Chamfer distance of its surface to an analytic
     /// scene's.
     Eval(eval_job::EvalArgs),
+    /// A grid of training runs over swept config keys (`--sweep renderer.alpha=1,5,10`), each with the same
+    /// budget, measured and reported as DIR/study.json, DIR/report.md and DIR/index.html with plots; a killed
+    /// study run again re-runs only the unfinished variants.
+    Study(study::StudyArgs),
 }
 
 fn run(cli: &Cli) -> Result<()> {
@@ -114,6 +119,7 @@ fn run(cli: &Cli) -> Result<()> {
             return points_job::mesh(checkpoint, *resolution, bounds.as_deref(), out, *ascii);
         }
         Some(Command::Eval(args)) => return eval_job::run(args),
+        Some(Command::Study(args)) => return study::run(args),
         Some(Command::Render { checkpoint, transforms, out, size }) => {
             trained::require_images(checkpoint, "nsr render")?;
             return images_job::render(checkpoint, transforms, out, size_flag(size)?);

@@ -23,7 +23,7 @@ pub fn run(cfg: PointsConfig, out: &Path) -> Result<()> {
         s.steps,
         s.outcome.step,
         s.seconds,
-        if s.stopped_by_time { " (stopped by training.max_seconds)" } else { "" },
+        if s.stopped_by_time { " (stopped by training.max_seconds or max_steps)" } else { "" },
         s.losses.map_or("n/a (no step taken)".to_string(), |l| format!("{:.5}", l.total)),
         out.display()
     );

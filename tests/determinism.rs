@@ -75,14 +75,7 @@ fn torus_dataset(name: &str) -> (std::path::PathBuf, std::path::PathBuf) {
 
 /// A tiny `volsdf` run on `data` into `out` (a 2 x 16 trunk, geometric initialisation), then `extra`.
 fn tiny_volsdf(data: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> Vec<String> {
-    let net = [
-        "training.init={type: geometric, radius: 1.0}",
-        "training.mesh_resolution=16",
-        "implicit_function.n_layers_distance=2",
-        "implicit_function.n_hidden_neurons_distance=16",
-        "implicit_function.n_hidden_neurons_color=16",
-    ];
-    images::training_args("volsdf", data, out, &[&net[..], extra].concat())
+    images::training_args("volsdf", data, out, &[&images::TINY_VOLSDF[..], extra].concat())
 }
 
 #[test]

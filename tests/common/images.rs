@@ -36,3 +36,13 @@ pub fn training_args(config: &str, data: &Path, out: &Path, network: &[&str]) ->
 pub fn run_files(out: &Path) -> RunFiles {
     RunFiles { checkpoints: out.join("checkpoints/images"), summary: out.join("part_3_summary.json") }
 }
+
+/// The network overrides of a tiny VolSDF: a 2 x 16 trunk, a colour head of 16, geometric initialisation (so a
+/// surface shows after a handful of steps) and a 16-cell mesh.
+pub const TINY_VOLSDF: [&str; 5] = [
+    "training.init={type: geometric, radius: 1.0}",
+    "training.mesh_resolution=16",
+    "implicit_function.n_layers_distance=2",
+    "implicit_function.n_hidden_neurons_distance=16",
+    "implicit_function.n_hidden_neurons_color=16",
+];

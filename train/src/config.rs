@@ -43,6 +43,10 @@ pub struct TrainingConfig {
     /// End training after this many seconds of wall time (then checkpoint, mesh and render as at the end).
     #[serde(default)]
     pub max_seconds: Option<f64>,
+    /// End training once this many steps (pretraining excluded, resumed ones included) are taken: a budget that
+    /// does not depend on how busy the machine is (`nsr study --budget 400steps`); absent, none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<u64>,
     /// Training seconds (evaluations excluded) at which to mesh and measure the Chamfer distance against the
     /// held-out points (SPEC W3: 30, 60, 120, 240, 480); the results go to the summary's `timeline`.
     #[serde(default)]
@@ -132,6 +136,9 @@ impl TrainingConfig {
         }
         if self.health_window == 0 {
             return bad("health_window", "an integer >= 1".into());
+        }
+        if self.max_steps == Some(0) {
+            return bad("max_steps", "an integer >= 1".into());
         }
         if self.eval_every_steps == Some(0) {
             return bad("eval_every_steps", "an integer >= 1".into());

@@ -4,7 +4,8 @@
 //! The flow, top to bottom in [`train`]: resume from the checkpoint folder (when `training.resume` and one is
 //! there), pretraining (`training.pretrain_iters` steps of the task's own, once per run), then epochs of steps
 //! with the learning-rate schedule, the evaluation timeline (`training.eval_at_seconds` and
-//! `training.eval_every_steps`, the clock paused while it measures), `training.max_seconds`, checkpoints every
+//! `training.eval_every_steps`, the clock paused while it measures), `training.max_seconds` and
+//! `training.max_steps`, checkpoints every
 //! `training.checkpoint_interval` epochs and renders every `training.render_interval`, the progress bar; at the
 //! end a checkpoint, the task's final outputs and the summary JSON. After every step the loss terms, the
 //! gradients and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the
@@ -103,7 +104,7 @@ pub struct Summary<L, E, O> {
     pub steps: u64,
     /// Wall time of this process's training, seconds (evaluations excluded).
     pub seconds: f64,
-    /// Whether `training.max_seconds` ended the run.
+    /// Whether `training.max_seconds` or `training.max_steps` ended the run.
     pub stopped_by_time: bool,
     /// The last step's losses (none when this process took no step, e.g. a resumed run already at its end).
     pub losses: Option<L>,
@@ -128,6 +129,9 @@ pub struct TimelinePoint<E> {
     pub seconds: f64,
     /// Steps so far.
     pub steps: u64,
+    /// The mean total loss of the steps since the previous measurement (a loss curve at the timeline's moments,
+    /// for runs too short to complete an epoch).
+    pub loss: f64,
     /// What was measured.
     #[serde(flatten)]
     pub evaluation: E,
@@ -202,8 +206,17 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let mut progress = Progress::new(task.name(), epoch, cfg.num_epochs, steps);
     let mut losses: Option<T::Losses> = None;
     let mut stopped_by_time = false;
+    let mut since_eval = (0.0f64, 0u32);
     let watch = Watch { window: cfg.health_window as usize, factor: cfg.health_factor };
+    let budget_spent = |steps: u64, clock: &TrainingClock| {
+        cfg.max_seconds.is_some_and(|s| clock.seconds() >= s) || cfg.max_steps.is_some_and(|m| steps >= m)
+    };
     while epoch < cfg.num_epochs {
+        // A run resumed with its step budget already spent goes straight to its outputs (any partial epoch kept).
+        if cfg.max_steps.is_some_and(|m| steps >= m) {
+            stopped_by_time = true;
+            break;
+        }
         adam.lr = cfg.lr_at(epoch);
         // A resumed epoch that a time limit stopped goes on where it stopped, with its batches and its loss so far.
         let (todo, mut epoch_loss) = match partial.take() {
@@ -225,6 +238,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
                 }
             }
             epoch_loss = (epoch_loss.0 + l.total() as f64, epoch_loss.1 + 1);
+            since_eval = (since_eval.0 + l.total() as f64, since_eval.1 + 1);
             adam.step(task.params_mut());
             if let Some(problem) = non_finite(&[], task.params(), Check::Values) {
                 return Err(diverged(at(), problem, saved_any));
@@ -242,11 +256,13 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
                 clock.pause();
                 if let Some(evaluation) = task.evaluate()? {
                     progress.println(&format!("{:.0} s, step {steps}: {evaluation}", clock.seconds()));
-                    timeline.push(TimelinePoint { seconds: clock.seconds(), steps, evaluation });
+                    let loss = since_eval.0 / since_eval.1 as f64;
+                    timeline.push(TimelinePoint { seconds: clock.seconds(), steps, loss, evaluation });
+                    since_eval = (0.0, 0);
                 }
                 clock.resume();
             }
-            if cfg.max_seconds.is_some_and(|s| clock.seconds() >= s) {
+            if budget_spent(steps, &clock) {
                 stopped_by_time = true;
                 if done < todo {
                     let (loss_sum, loss_steps) = epoch_loss;
