@@ -62,7 +62,7 @@ pub struct VariantResult {
     pub chamfer: Option<f64>,
     /// VolSDF's beta at the end.
     pub beta: Option<f64>,
-    /// The measurements during training.
+    /// The measurements during training, the end of training last.
     pub timeline: Vec<Moment>,
     /// The colour (or, for points, the surface) turntable GIF, relative to the study folder.
     pub colour: Option<String>,
@@ -157,7 +157,7 @@ pub fn from_summary(task: &str, summary: &Value, wall_seconds: f64) -> VariantRe
                 .collect()
         })
         .unwrap_or_default();
-    VariantResult {
+    let mut result = VariantResult {
         task: task.to_string(),
         steps: summary["steps"].as_u64().unwrap_or(0),
         epochs: summary["epochs"].as_u64().unwrap_or(0),
@@ -171,7 +171,19 @@ pub fn from_summary(task: &str, summary: &Value, wall_seconds: f64) -> VariantRe
         timeline,
         colour: None,
         geometry: None,
+    };
+    // The end of training is a moment of the timeline too (the summary measures it as the timeline does).
+    if result.timeline.last().is_none_or(|m| m.steps < result.steps) {
+        let end = Moment {
+            seconds: result.training_seconds,
+            steps: result.steps,
+            loss: None,
+            psnr: result.psnr,
+            chamfer: result.chamfer,
+        };
+        result.timeline.push(end);
     }
+    result
 }
 
 /// The model name of this machine's processor (Linux's /proc/cpuinfo), for labelling timings.
@@ -179,4 +191,23 @@ pub fn cpu_name() -> Option<String> {
     let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
     let line = info.lines().find(|l| l.starts_with("model name"))?;
     Some(line.split_once(':')?.1.trim().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_end_of_training_closes_the_timeline_once() {
+        let summary = serde_json::json!({
+            "steps": 5, "epochs": 0, "seconds": 2.5, "losses": {"total": 0.1}, "chamfer": {"chamfer": 0.01},
+            "timeline": [{"seconds": 1.0, "steps": 3, "loss": 0.2, "chamfer": {"chamfer": 0.02}}],
+        });
+        let r = from_summary("points", &summary, 4.0);
+        let t: Vec<_> = r.timeline.iter().map(|m| (m.steps, m.seconds, m.chamfer)).collect();
+        assert_eq!(t, [(3, 1.0, Some(0.02)), (5, 2.5, Some(0.01))]);
+        let mut ended = summary.clone();
+        ended["timeline"][0]["steps"] = 5.into();
+        assert_eq!(from_summary("points", &ended, 4.0).timeline.len(), 1);
+    }
 }
