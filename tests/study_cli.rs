@@ -1,6 +1,7 @@
 //! `nsr study` end to end through the binary, on a tiny dataset made here: a two-variant sweep finishes with its
 //! records, report and plots, and its page loads in headless Chromium (every image, no console message); a study
-//! SIGKILLed after its first variant re-runs only the second; bad sweeps and budgets are one line, exit code 2,
+//! SIGKILLed after its first variant re-runs only the second, and a variant SIGKILLed part way resumes from its
+//! checkpoint and ends at its step budget; bad sweeps and budgets are one line, exit code 2,
 //! before anything runs.
 
 mod common;
@@ -147,26 +148,31 @@ fn check_page(dir: &Path) {
     println!("browser check passed: {verdict}; screenshot {}", shot.display());
 }
 
-#[test]
-fn a_killed_study_resumes_without_re_running_its_finished_variant() {
-    let (_root, data, dir) = scratch();
-    let args = study_args(&data, &dir, &["--sweep", "renderer.alpha=5,10", "--budget", "1s"]);
+/// Runs `nsr args` and SIGKILLs it as soon as `file` appears (polled every 10 ms).
+fn kill_when(args: &[String], file: &Path) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_nsr"))
-        .args(&args)
+        .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let first = dir.join("variants/00_alpha-5/variant.json");
     let start = Instant::now();
-    while !first.is_file() {
-        assert!(child.try_wait().unwrap().is_none(), "the study ended before its first variant was recorded");
-        assert!(start.elapsed() < Duration::from_secs(300), "the first variant took over 5 minutes");
+    while !file.is_file() {
+        assert!(child.try_wait().unwrap().is_none(), "the study ended before {} appeared", file.display());
+        assert!(start.elapsed() < Duration::from_secs(300), "no {} in 5 minutes", file.display());
         std::thread::sleep(Duration::from_millis(10));
     }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
+}
+
+#[test]
+fn a_killed_study_resumes_without_re_running_its_finished_variant() {
+    let (_root, data, dir) = scratch();
+    let args = study_args(&data, &dir, &["--sweep", "renderer.alpha=5,10", "--budget", "1s"]);
+    let first = dir.join("variants/00_alpha-5/variant.json");
+    kill_when(&args, &first);
     let second = dir.join("variants/01_alpha-10/variant.json");
     assert!(!second.exists(), "the second variant finished before the kill: the test would prove nothing");
     let before = std::fs::read(&first).unwrap();
@@ -178,6 +184,23 @@ fn a_killed_study_resumes_without_re_running_its_finished_variant() {
     assert_eq!(std::fs::read(&first).unwrap(), before, "the finished variant's record changed");
     let study = json(&dir.join("study.json"));
     assert!(study["variants"].as_array().unwrap().iter().all(|v| v["status"] == "finished"), "{study}");
+}
+
+#[test]
+fn a_variant_killed_part_way_resumes_from_its_checkpoint_and_ends_at_its_step_budget() {
+    let (_root, data, dir) = scratch();
+    let extra = ["--budget", "300steps", "--timeline", "1"];
+    let mut args = study_args(&data, &dir, &extra);
+    args.push("training.checkpoint_interval=1".into());
+    kill_when(&args, &dir.join("variants/00_base/checkpoints/images/checkpoint.json"));
+    assert!(!dir.join("variants/00_base/variant.json").exists(), "the variant finished before the kill");
+
+    let out = nsr(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("resuming from"), "the variant started again instead of resuming: {stderr}");
+    let study = json(&dir.join("study.json"));
+    assert_eq!(study["variants"][0]["result"]["steps"], 300, "{study}");
 }
 
 #[test]
