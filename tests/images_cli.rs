@@ -113,6 +113,8 @@ fn check_fast(root: &Path, data: &Path) {
         "implicit_function.hash_grid.start_levels=2",
         "implicit_function.hash_grid.level_every_steps=1000000",
         "training.lr_warmup_steps=0",
+        // The plumbing, not the recipe: a rate at which the tiny grid's sphere stays in the box for 24 steps.
+        "training.lr=0.002",
         "training.num_epochs=4",
         "sampler.samples_per_step=1024",
     ];
