@@ -30,7 +30,6 @@ use std::time::Duration;
 /// Pretraining steps before the timing: the course's.
 const PRETRAIN: usize = 1000;
 
-
 /// The task after pretraining and warm-up, with its optimiser and generator.
 fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
     let mut rng = RunRng::seed_from_u64(cfg.seed);

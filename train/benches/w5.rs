@@ -27,7 +27,6 @@ const WARM_UP: u64 = 200;
 /// The step count the timed steps claim: past every schedule (all grid levels active).
 const TRAINED: u64 = 1 << 40;
 
-
 /// The task from the checkpoint or after the warm-up, with its optimiser and generator.
 fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
     let mut rng = RunRng::seed_from_u64(cfg.seed);

@@ -191,13 +191,13 @@ impl HashGrid {
             let u: Vec<[f64; 3]> =
                 points.rows().into_iter().map(|p| self.unit([p[0] as f64, p[1] as f64, p[2] as f64]).0).collect();
             for (l, level) in levels.iter().enumerate() {
-                let block = &src[l * rows * f..(l + 1) * rows * f];
+                let level_rows = &src[l * rows * f..(l + 1) * rows * f];
                 for (u, mut o) in u.iter().zip(out.rows_mut()) {
                     let mut acc = [0.0f32; 8];
                     self.for_corners(level, *u, |_, r, w| {
                         let w = (w[0] * w[1] * w[2]) as f32;
                         let base = r as usize * f;
-                        for (a, &v) in acc.iter_mut().zip(&block[base..base + f]) {
+                        for (a, &v) in acc.iter_mut().zip(&level_rows[base..base + f]) {
                             *a += w * v;
                         }
                     });
