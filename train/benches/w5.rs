@@ -59,6 +59,16 @@ fn w5(c: &mut Criterion) {
     let view = &task.data().held_out_views()[0];
     let settings = task.settings();
     g.bench_function("render_view_128", |b| b.iter(|| black_box(render_image(&field, view.camera(), &settings))));
+    // The hash encoding alone (no tape), at 32768 points spread over the scene box: the gathers every sample pays.
+    let grid = task.network().config().hash_grid.clone().expect("volsdf_fast has a hash grid");
+    let table = task.params().get(nsr_train::model::TABLE_NAME).expect("the table").value().clone();
+    let mut lcg = 1u64;
+    let points = Array2::from_shape_simple_fn((32768, 3), || {
+        lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (lcg >> 40) as f32 / (1u64 << 24) as f32 * 2.4 - 1.2
+    });
+    let mut out = Array2::zeros((points.nrows(), grid.width()));
+    g.bench_function("hash_encode_32k", |b| b.iter(|| grid.encode_into(table.view(), points.view(), out.view_mut())));
     g.finish();
 }
 

@@ -10,7 +10,7 @@
 
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::{Real, Tape, Var};
-use nsr_sdf::Aabb;
+use nsr_sdf::{Aabb, Vec3};
 use std::rc::Rc;
 
 /// A field's output at `N` points, on the points' tape.
@@ -55,6 +55,15 @@ pub trait RadianceField<T: Real> {
         Aabb::infinite()
     }
 
+    /// How far from `p` (in any direction) the field's density is known to be negligible: the image renderer skips
+    /// the samples of a ray within this distance past `p` without evaluating them, as if they had no optical depth.
+    /// What negligible means is the field's to say (e.g. less than the renderer's termination threshold of
+    /// optical depth per sample, from a distance bound and the density's margin). The default, 0, skips nothing.
+    fn clearance(&self, p: Vec3) -> f32 {
+        let _ = p;
+        0.0
+    }
+
     /// Unit surface normals (`N x 3`) at `points`, where the field knows them cheaply; the image renderer then
     /// composites them like colours. `None` (the default) leaves normals to the caller: a trained model can take
     /// them from the gradient of its geometry with [`nsr_autodiff::grad`].
@@ -73,6 +82,9 @@ impl<T: Real, F: RadianceField<T> + ?Sized> RadianceField<T> for &F {
     }
     fn bounds(&self) -> Aabb {
         (**self).bounds()
+    }
+    fn clearance(&self, p: Vec3) -> f32 {
+        (**self).clearance(p)
     }
     fn normals(&self, points: &Array2<T>) -> Option<Array2<T>> {
         (**self).normals(points)

@@ -8,8 +8,11 @@
 //! 1. rays whose `[min_depth, max_depth]` segment misses the field's [`bounds`](RadianceField::bounds) get the
 //!    background and are never evaluated;
 //! 2. the others are sampled at the stratified bin centres and **marched in groups** of `renderer.group_size`
-//!    samples: one field call per group for all rays still alive, the group composited by
-//!    [`composite`](super::composite) (the training compositor, here on constants) and folded into the ray's
+//!    samples: one field call per group for all rays still alive, **skipping empty space**: a sample where the
+//!    field vouches for a clearance ([`RadianceField::clearance`], e.g. an occupancy grid's distance bound past
+//!    the density's margin) is passed over with every later sample within that distance, unevaluated and with no
+//!    optical depth, so a group is the ray's next `group_size` samples that may matter. Each group is composited
+//!    by [`composite`](super::composite) (the training compositor, here on constants) and folded into the ray's
 //!    running sums with the transmittance it entered with (`T_in`): colour `+= T_in C_g`, and so on, and
 //!    `T_out = T_in T_g`. That is exactly the full composite, since `T` factorises over groups.
 //! 3. A ray whose transmittance has fallen below `renderer.termination_threshold` is dropped before the next
@@ -20,7 +23,8 @@
 //!    ([`importance`](super::importance), deterministic quantiles) and the merged samples are marched again.
 //!
 //! A density that reads past a sample ([`Density::lookahead`], unbiased NeuS) gets that many more samples at the
-//! end of each group, whose own intervals are zeroed there: they belong to the next group.
+//! end of each group, whose own intervals are zeroed there (they belong to the next group); it skips nothing, since
+//! its optical depth reads the samples next to each.
 //! Normals are composited where the field provides them ([`RadianceField::normals`]: analytic fields); a
 //! trained field's normals are left to the caller (the gradient of its geometry at the expected depth).
 
@@ -32,7 +36,7 @@ use super::sampler::RaySamples;
 use super::settings::VolumeSettings;
 use crate::{Camera, Ray};
 use nsr_autodiff::Tape;
-use nsr_autodiff::ndarray::{Array2, Axis, s};
+use nsr_autodiff::ndarray::{Array2, s};
 use nsr_sdf::{Aabb, Vec3};
 use rayon::prelude::*;
 
@@ -168,6 +172,11 @@ struct Marched {
 }
 
 /// Marches `rays` through their `samples` in groups, dropping rays whose transmittance fell below the threshold.
+///
+/// A group is each live ray's next `group_size` samples that the field's [`RadianceField::clearance`] does not
+/// skip (contiguous for a density with lookahead, which needs its neighbours and so skips nothing), followed by
+/// the lookahead samples; rays that skip differently get groups of different lengths, padded to one width with
+/// entries that add nothing (zero interval, the last real entry's geometry).
 fn march<F: RadianceField<f32> + ?Sized>(
     field: &F,
     rays: &[Ray],
@@ -187,32 +196,88 @@ fn march<F: RadianceField<f32> + ?Sized>(
     };
     let density = &settings.density;
     let lookahead = Density::<f32>::lookahead(density);
-    let mut alive: Vec<usize> = (0..r).collect();
-    let mut g0 = 0;
-    while g0 < per_ray && !alive.is_empty() {
-        let g1 = (g0 + settings.group_size).min(per_ray);
-        let end = (g1 + lookahead).min(per_ray);
-        let (n, k) = (alive.len(), end - g0);
-        let t = samples.t.slice(s![.., g0..end]).select(Axis(0), &alive);
-        let delta = samples.delta.slice(s![.., g0..end]).select(Axis(0), &alive);
-        let group_rays: Vec<Ray> = alive.iter().map(|&a| rays[a]).collect();
-        let (points, dirs) = sample_points(&group_rays, &t);
+    let (group, width) = (settings.group_size, settings.group_size + lookahead);
+    let mut next = vec![0usize; r];
+    let mut alive: Vec<usize> = if per_ray > 0 { (0..r).collect() } else { Vec::new() };
+    while !alive.is_empty() {
+        let n = alive.len();
+        // Per live ray: its picked sample indices (the first `counts[a]` are the group, then its lookahead).
+        let mut picked: Vec<usize> = Vec::with_capacity(n * width);
+        let mut spans: Vec<(usize, usize)> = Vec::with_capacity(n);
+        for &ray in &alive {
+            let row = samples.t.row(ray);
+            let from = picked.len();
+            let mut i = next[ray];
+            while picked.len() - from < group && i < per_ray {
+                let clear = if lookahead == 0 { field.clearance(rays[ray].at(row[i])) } else { 0.0 };
+                if clear > 0.0 {
+                    // Every sample closer than `clear` past this one lies in the same empty space.
+                    let stop = row[i] + clear;
+                    i += 1;
+                    while i < per_ray && row[i] < stop {
+                        i += 1;
+                    }
+                } else {
+                    picked.push(i);
+                    i += 1;
+                }
+            }
+            next[ray] = i;
+            let count = picked.len() - from;
+            picked.extend((i..per_ray).take(if count > 0 { lookahead } else { 0 }));
+            spans.push((from, count));
+        }
+        // The picked samples' points, ray after ray, evaluated in one call.
+        let total = picked.len();
+        if total == 0 {
+            break; // every live ray skipped to its end
+        }
+        let ends: Vec<usize> = spans.iter().skip(1).map(|s| s.0).chain([total]).collect();
+        let mut points = Array2::zeros((total, 3));
+        let mut dirs = Array2::zeros((total, 3));
+        for ((&ray, &(from, _)), &end) in alive.iter().zip(&spans).zip(&ends) {
+            for (k, &i) in (from..end).zip(&picked[from..end]) {
+                let p = rays[ray].at(samples.t[[ray, i]]);
+                for c in 0..3 {
+                    points[[k, c]] = p[c];
+                    dirs[[k, c]] = rays[ray].dir[c];
+                }
+            }
+        }
         let sample_normals = if normals { field.normals(&points) } else { None };
         let values = field.eval_values(points, dirs);
-        assert_eq!(values.geometry.dim(), (n * k, 1), "a field returns one geometry value per point");
+        assert_eq!(values.geometry.dim(), (total, 1), "a field returns one geometry value per point");
+        // Padded to `n x width`: a pad entry has no interval and repeats the geometry before it, so it adds no
+        // optical depth under any density (a lookahead density differences it with its neighbour: 0).
+        let (mut geometry, mut delta, mut t) =
+            (Array2::zeros((n, width)), Array2::zeros((n, width)), Array2::zeros((n, width)));
+        let mut colour = Array2::zeros((n * width, 3));
+        let mut normal = sample_normals.as_ref().map(|_| Array2::zeros((n * width, 3)));
+        for (a, ((&ray, &(from, _)), &end)) in alive.iter().zip(&spans).zip(&ends).enumerate() {
+            let mut last = 0.0;
+            for j in 0..width {
+                let k = from + j;
+                if k < end {
+                    let i = picked[k];
+                    last = values.geometry[[k, 0]];
+                    (delta[[a, j]], t[[a, j]]) = (samples.delta[[ray, i]], samples.t[[ray, i]]);
+                    colour.row_mut(a * width + j).assign(&values.colour.row(k));
+                    if let (Some(out), Some(sn)) = (&mut normal, &sample_normals) {
+                        out.row_mut(a * width + j).assign(&sn.row(k));
+                    }
+                }
+                geometry[[a, j]] = last;
+            }
+        }
         let tape = Tape::<f32>::new();
-        let geometry = values.geometry.into_shape_with_order((n, k)).expect("n k values");
         let mut tau = density.optical_depth(&tape.constant(geometry), &tape.constant(delta)).value().clone();
-        // The lookahead samples only complete the group's last interval; their own belong to the next group.
-        tau.slice_mut(s![.., g1 - g0..]).fill(0.0);
-        let normal_var = sample_normals.map(|a| tape.constant(a));
-        let c = composite(
-            &tape.constant(tau),
-            &tape.constant(values.colour),
-            &tape.constant(t),
-            [0.0; 3],
-            normal_var.as_ref(),
-        );
+        // The lookahead samples only complete the group's last interval; theirs belong to the next group.
+        for (a, &(_, count)) in spans.iter().enumerate() {
+            tau.slice_mut(s![a, count..]).fill(0.0);
+        }
+        let normal_var = normal.map(|a| tape.constant(a));
+        let c =
+            composite(&tape.constant(tau), &tape.constant(colour), &tape.constant(t), [0.0; 3], normal_var.as_ref());
         let (colour, depth, opacity, trans) =
             (c.colour.value(), c.depth.value(), c.opacity.value(), c.transmittance.value());
         for (a, &ray) in alive.iter().enumerate() {
@@ -225,24 +290,15 @@ fn march<F: RadianceField<f32> + ?Sized>(
                 m.normal[ray] += Vec3::new(nv[[a, 0]], nv[[a, 1]], nv[[a, 2]]) * t_in;
             }
             if keep_weights {
-                let w = c.weights.value().slice(s![a, ..g1 - g0]);
-                m.weights.slice_mut(s![ray, g0..g1]).iter_mut().zip(w).for_each(|(o, &w)| *o = w * t_in);
+                let (from, count) = spans[a];
+                let w = c.weights.value();
+                for j in 0..count {
+                    m.weights[[ray, picked[from + j]]] = w[[a, j]] * t_in;
+                }
             }
             m.transmittance[ray] = t_in * trans[[a, 0]];
         }
-        alive.retain(|&ray| m.transmittance[ray] >= settings.termination);
-        g0 = g1;
+        alive.retain(|&ray| m.transmittance[ray] >= settings.termination && next[ray] < per_ray);
     }
     m
-}
-
-/// The sample points `o + t d` (in `f32`) and their ray directions, `R S x 3` each, ray after ray.
-fn sample_points(rays: &[Ray], t: &Array2<f32>) -> (Array2<f32>, Array2<f32>) {
-    let s = t.ncols();
-    let points = Array2::from_shape_fn((rays.len() * s, 3), |(k, c)| {
-        let ray = &rays[k / s];
-        ray.origin[c] + t[[k / s, k % s]] * ray.dir[c]
-    });
-    let dirs = Array2::from_shape_fn((rays.len() * s, 3), |(k, c)| rays[k / s].dir[c]);
-    (points, dirs)
 }

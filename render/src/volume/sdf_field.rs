@@ -17,7 +17,8 @@ pub struct SdfField<S> {
     /// The colour everywhere (linear RGB).
     pub colour: [f32; 3],
     /// [`RadianceField::bounds`] is the region where the distance is at most this: the renderer skips rays that
-    /// stay farther from the surface. Choose it so the density left out is negligible, e.g. with
+    /// stay farther from the surface, and the samples of other rays that lie farther (its
+    /// [`RadianceField::clearance`]). Choose it so the density left out is negligible, e.g. with
     /// [`DensityKind::margin`](super::DensityKind::margin); `f32::INFINITY` skips nothing.
     pub margin: f32,
 }
@@ -61,6 +62,13 @@ impl<T: Real, S: Sdf> RadianceField<T> for SdfField<S> {
 
     fn bounds(&self) -> Aabb {
         SdfField::bounds(self)
+    }
+
+    /// Beyond the margin the density is negligible by the margin's choice; a step of `(d - margin) / L` keeps a
+    /// point there (`L` the SDF's Lipschitz constant).
+    fn clearance(&self, p: Vec3) -> f32 {
+        let d = self.sdf.distance(p);
+        if d > self.margin { (d - self.margin) / self.sdf.lipschitz() } else { 0.0 }
     }
 
     fn normals(&self, points: &Array2<T>) -> Option<Array2<T>> {

@@ -54,8 +54,23 @@ impl<F: RadianceField<f32>> RadianceField<f32> for Counting<F> {
     fn bounds(&self) -> Aabb {
         self.inner.bounds()
     }
+    fn clearance(&self, p: Vec3) -> f32 {
+        self.inner.clearance(p)
+    }
     fn normals(&self, points: &Array2<f32>) -> Option<Array2<f32>> {
         self.inner.normals(points)
+    }
+}
+
+/// `inner` without its [`RadianceField::clearance`]: every sample of a ray is evaluated.
+pub struct Unskipped<F>(pub F);
+
+impl<F: RadianceField<f32>> RadianceField<f32> for Unskipped<F> {
+    fn eval(&self, points: &Var<f32>, dirs: &Var<f32>) -> FieldOutput<f32> {
+        self.0.eval(points, dirs)
+    }
+    fn bounds(&self) -> Aabb {
+        self.0.bounds()
     }
 }
 

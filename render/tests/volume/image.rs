@@ -4,7 +4,7 @@ use crate::common::*;
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::{Tape, Var};
 use nsr_render::volume::{
-    DensityKind, FieldOutput, RadianceField, SdfField, VolumeSettings, render_batch, render_rays,
+    Density, DensityKind, FieldOutput, RadianceField, SdfField, VolumeSettings, render_batch, render_rays,
 };
 use nsr_sdf::primitives::Sphere;
 use nsr_sdf::{Aabb, Vec3};
@@ -21,6 +21,8 @@ const KINDS: [DensityKind; 4] = [
 struct Sharp {
     sphere: SdfField<Sphere>,
     nerf: bool,
+    /// Whether it vouches for empty space ([`RadianceField::clearance`], the sphere's distance past the margin).
+    skips: bool,
 }
 
 impl RadianceField<f32> for Sharp {
@@ -34,6 +36,9 @@ impl RadianceField<f32> for Sharp {
     fn bounds(&self) -> Aabb {
         self.sphere.bounds()
     }
+    fn clearance(&self, p: Vec3) -> f32 {
+        if self.skips { RadianceField::<f32>::clearance(&self.sphere, p) } else { 0.0 }
+    }
     fn normals(&self, points: &Array2<f32>) -> Option<Array2<f32>> {
         self.sphere.normals(points)
     }
@@ -42,7 +47,50 @@ impl RadianceField<f32> for Sharp {
 fn sharp(kind: DensityKind) -> Sharp {
     let margin = kind.margin(1e-7, FAR - NEAR).unwrap_or(f32::INFINITY);
     let nerf = kind == DensityKind::Nerf;
-    Sharp { sphere: SdfField::new(Sphere::new(Vec3::zeros(), 1.0), [0.0; 3], if nerf { 2.0 } else { margin }), nerf }
+    let sphere = SdfField::new(Sphere::new(Vec3::zeros(), 1.0), [0.0; 3], if nerf { 2.0 } else { margin });
+    Sharp { sphere, nerf, skips: false }
+}
+
+#[test]
+fn skipping_empty_space_changes_less_than_the_margin_and_evaluates_less() {
+    let rays = camera_rays(3.0);
+    let bg = [0.0f32, 0.0, 1.0];
+    for kind in KINDS {
+        for group_size in [1, 7, 32] {
+            let set = VolumeSettings { group_size, background: bg, ..settings(kind, 128) };
+            let plain = Counting::new(sharp(kind));
+            let full = render_rays(&plain, &rays, &set);
+            let skipping = Counting::new(Sharp { skips: true, ..sharp(kind) });
+            let skipped = render_rays(&skipping, &rays, &set);
+            let (all, some) = (plain.take(), skipping.take());
+            // The skipped samples lie beyond the margin, where the whole ray gathers at most 1e-7 of optical depth
+            // (VolSDF, naive NeuS; NeRF's raw density is 0 there): weights move by at most that. The groups differ
+            // (each is the next `group_size` samples not skipped), so transmittance is multiplied in a different
+            // order: a few f32 ulps per group product, over at most 128 groups, of values <= 6 (depth).
+            let bound = 1e-7 + 128.0 * 4.0 * EPS32 * 6.0;
+            for k in 0..rays.len() {
+                let d = [
+                    (skipped.colour[k] - full.colour[k]).amax(),
+                    (skipped.depth[k] - full.depth[k]).abs(),
+                    (skipped.opacity[k] - full.opacity[k]).abs(),
+                    (skipped.normal.as_ref().unwrap()[k] - full.normal.as_ref().unwrap()[k]).amax(),
+                ];
+                let d = d.iter().fold(0.0f32, |a, &b| a.max(b)) as f64;
+                assert!(d <= bound, "{kind:?} group {group_size} ray {k}: skipping changed a value by {d}");
+            }
+            if Density::<f32>::lookahead(&kind) > 0 {
+                // A density that reads the next sample cannot skip: it evaluates as before, to the bit.
+                assert_eq!((some, &skipped), (all, &full), "{kind:?}");
+            } else if kind == DensityKind::Nerf {
+                // Its margin of 2 reaches past every sample of these rays (t in [2, 6], 4 from the centre).
+                assert_eq!(some, all);
+            } else {
+                // Only the samples beyond the margin (~1 for VolSDF at 1e-7) can go: the empty space in front.
+                assert!(some < all, "{kind:?} group {group_size}: {some} of {all} points evaluated");
+                eprintln!("{kind:?} group {group_size}: {some} of {all} points evaluated");
+            }
+        }
+    }
 }
 
 #[test]
@@ -140,7 +188,7 @@ fn rays_missing_the_bounds_get_the_background_unevaluated() {
     let rays = camera_rays(1.0);
     let kind = DensityKind::VolSdf { alpha: 10.0, beta: 0.05 };
     let margin = kind.margin(1e-6, FAR - NEAR).unwrap();
-    let field = Counting::new(SdfField::new(Sphere::new(Vec3::zeros(), 1.0), [1.0; 3], margin));
+    let field = Counting::new(Unskipped(SdfField::new(Sphere::new(Vec3::zeros(), 1.0), [1.0; 3], margin)));
     let bg = [0.3f32, 0.6, 0.9];
     let out = render_rays(&field, &rays, &VolumeSettings { background: bg, ..settings(kind, 128) });
     // The bounds are the cube of half-side 1 + margin; a ray meets it iff its slab intervals overlap (checked here

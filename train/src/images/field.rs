@@ -56,6 +56,15 @@ impl EmptySpace {
         }
         self.grid.bound(p).filter(|&b| b > self.margin)
     }
+
+    /// How far from `p` everything stays in empty space: to the scene box from outside it, else as far as the
+    /// grid's distance bound stays beyond the margin (the bound shrinks by at most the distance moved).
+    pub(crate) fn clearance(&self, p: Vec3) -> f32 {
+        if !self.scene.contains(p) {
+            return self.scene.distance(p);
+        }
+        self.grid.bound(p).map_or(0.0, |b| (b - self.margin).max(0.0))
+    }
 }
 
 /// The SDF level beyond which a sample of `settings`' density adds less than `eps` optical depth (jittered samples
@@ -176,5 +185,9 @@ impl RadianceField<f32> for FrozenField {
 
     fn bounds(&self) -> Aabb {
         self.bounds
+    }
+
+    fn clearance(&self, p: Vec3) -> f32 {
+        self.empty.as_ref().map_or(0.0, |e| e.clearance(p))
     }
 }

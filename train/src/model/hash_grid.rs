@@ -32,6 +32,58 @@ struct Level {
     scale: [f64; 3],
 }
 
+/// One level's trilinear blend for the untaped encoding: the corners of [`HashGrid::for_corners`], the weights
+/// as the tape's (the product of its f64 factors, rounded to f32), `F` features summed in f32.
+struct Blend8<'a> {
+    grid: &'a HashGrid,
+    level: &'a Level,
+    /// The level's table block, `rows x features`.
+    rows: &'a [f32],
+}
+
+impl Blend8<'_> {
+    /// The 8 corner rows and weights of the cell holding `u`.
+    #[inline(always)]
+    fn corners(&self, u: &[f64; 3]) -> ([usize; CORNERS], [f32; CORNERS]) {
+        let mut row = [0usize; CORNERS];
+        let mut weight = [0.0f32; CORNERS];
+        self.grid.for_corners(self.level, *u, |corner, r, f| {
+            row[corner] = r as usize;
+            weight[corner] = (f[0] * f[1] * f[2]) as f32;
+        });
+        (row, weight)
+    }
+
+    /// Level `l`'s `F` features of every point, into its columns of `out` (`points x width`).
+    fn level<const F: usize>(&self, u: &[[f64; 3]], out: &mut [f32], width: usize, l: usize) {
+        for (u, o) in u.iter().zip(out.chunks_exact_mut(width)) {
+            let (row, weight) = self.corners(u);
+            let mut acc = [0.0f32; F];
+            for c in 0..CORNERS {
+                let entry: &[f32; F] = self.rows[row[c] * F..][..F].try_into().expect("F features");
+                for q in 0..F {
+                    acc[q] += weight[c] * entry[q];
+                }
+            }
+            o[l * F..][..F].copy_from_slice(&acc);
+        }
+    }
+
+    /// [`Blend8::level`] for any feature count.
+    fn level_any(&self, f: usize, u: &[[f64; 3]], out: &mut [f32], width: usize, l: usize) {
+        for (u, o) in u.iter().zip(out.chunks_exact_mut(width)) {
+            let (row, weight) = self.corners(u);
+            let o = &mut o[l * f..][..f];
+            o.fill(0.0);
+            for c in 0..CORNERS {
+                for (o, &v) in o.iter_mut().zip(&self.rows[row[c] * f..][..f]) {
+                    *o += weight[c] * v;
+                }
+            }
+        }
+    }
+}
+
 /// Instant-NGP's hash primes (the first is 1, so a row of the x axis stays coherent in memory).
 const PRIMES: [u64; 3] = [1, 2_654_435_761, 805_459_861];
 
@@ -172,7 +224,8 @@ impl HashGrid {
     }
 
     /// The encoding of `points` (`N x 3`) with `table`, without a tape and without storing the corners: the path
-    /// of rendering and of the no-tape passes of training, equal to the tape's to f32 rounding.
+    /// of rendering and of the no-tape passes of training, equal to the tape's to f32 rounding (the same f64
+    /// coordinates and weights, summed in f32).
     pub fn encode_into(
         &self,
         table: ArrayView2<'_, f32>,
@@ -184,27 +237,27 @@ impl HashGrid {
         let table = table.as_standard_layout();
         let src = table.as_slice().expect("standard layout");
         let levels = self.level_table();
-        let (f, rows) = (self.features, self.table_rows());
+        let rows = self.table_rows();
+        let width = self.width();
         // Level after level over a block of points, so one level's table block stays in cache while the block's
         // corners are read from it.
         let block = |points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>| {
             let u: Vec<[f64; 3]> =
                 points.rows().into_iter().map(|p| self.unit([p[0] as f64, p[1] as f64, p[2] as f64]).0).collect();
+            let mut encoded = vec![0.0f32; u.len() * width];
             for (l, level) in levels.iter().enumerate() {
-                let level_rows = &src[l * rows * f..(l + 1) * rows * f];
-                for (u, mut o) in u.iter().zip(out.rows_mut()) {
-                    let mut acc = [0.0f32; 8];
-                    self.for_corners(level, *u, |_, r, w| {
-                        let w = (w[0] * w[1] * w[2]) as f32;
-                        let base = r as usize * f;
-                        for (a, &v) in acc.iter_mut().zip(&level_rows[base..base + f]) {
-                            *a += w * v;
-                        }
-                    });
-                    for k in 0..f {
-                        o[l * f + k] = acc[k];
-                    }
+                let rows = &src[l * rows * self.features..][..rows * self.features];
+                let blend = Blend8 { grid: self, level, rows };
+                match self.features {
+                    1 => blend.level::<1>(&u, &mut encoded, width, l),
+                    2 => blend.level::<2>(&u, &mut encoded, width, l),
+                    4 => blend.level::<4>(&u, &mut encoded, width, l),
+                    8 => blend.level::<8>(&u, &mut encoded, width, l),
+                    f => blend.level_any(f, &u, &mut encoded, width, l),
                 }
+            }
+            for (o, e) in out.rows_mut().into_iter().zip(encoded.chunks_exact(width)) {
+                o.into_iter().zip(e).for_each(|(o, &e)| *o = e);
             }
         };
         points
