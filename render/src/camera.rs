@@ -139,6 +139,11 @@ impl Camera {
     pub fn ray(&self, i: usize, j: usize) -> Ray {
         Ray { origin: self.eye, dir: self.direction(i, j).normalize() }
     }
+
+    /// The same ray in f64 (origin, unit direction), from the f32 affine map the tracer uses: for references.
+    pub fn ray_f64(&self, i: usize, j: usize) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+        (self.eye.cast::<f64>(), self.direction(i, j).cast::<f64>().normalize())
+    }
 }
 
 fn check_size(width: usize, height: usize) -> Result<()> {

@@ -44,6 +44,7 @@ mod kernel;
 pub mod ops;
 mod points;
 pub mod primitives;
+pub mod ray;
 pub mod scene;
 
 pub use aabb::Aabb;

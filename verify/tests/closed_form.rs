@@ -1,7 +1,7 @@
 //! Sphere tracing against closed-form ray intersections, every pixel of 256x256 SPEC turntable frames.
 //!
-//! References are computed in f64 from the ray alone: the sphere by the quadratic, the torus by bracketing and
-//! bisecting the quartic `(|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2)` along the ray. Tolerances:
+//! References are computed in f64 from the ray alone (`nsr_sdf::ray`): the sphere by the quadratic, the torus by
+//! bracketing and bisecting the quartic `(|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2)` along the ray. Tolerances:
 //! - hit distance 1e-4 (issue 2): the tracer stops within eps = 1e-5 of the surface, and t differs from the true
 //!   crossing by about eps / cos(incidence), plus f32 rounding of t ~ 3.6 (4e-7);
 //! - hit masks may differ only for rays whose closest approach to the surface is within 1e-3 (the silhouette band):
@@ -10,53 +10,14 @@
 use nsr_render::camera::{UpAxis, surround};
 use nsr_render::{Camera, TraceImage, TraceSettings, trace};
 use nsr_sdf::primitives::{Sphere, Torus};
+use nsr_sdf::ray::{sphere_hit, torus_hit};
 use nsr_sdf::{Sdf, Vec3};
 
 type V = nalgebra::Vector3<f64>;
 
-/// The ray of pixel (i, j) in f64, built from the camera's f32 affine map (the same rays the tracer marches).
-fn ray64(cam: &Camera, i: usize, j: usize) -> (V, V) {
-    let d = cam.direction(i, j).cast::<f64>();
-    (cam.eye.cast::<f64>(), d.normalize())
-}
-
-fn sphere_hit(o: V, d: V, r: f64) -> Option<f64> {
-    let b = o.dot(&d);
-    let disc = b * b - (o.norm_squared() - r * r);
-    (disc >= 0.0).then(|| -b - disc.sqrt()).filter(|t| *t >= 0.0)
-}
-
-fn torus_quartic(p: V, big_r: f64, r: f64) -> f64 {
-    let k = p.norm_squared() + big_r * big_r - r * r;
-    k * k - 4.0 * big_r * big_r * (p.x * p.x + p.y * p.y)
-}
-
 fn torus_sdf(p: V, big_r: f64, r: f64) -> f64 {
     let q = (p.x * p.x + p.y * p.y).sqrt() - big_r;
     (q * q + p.z * p.z).sqrt() - r
-}
-
-/// First crossing of the torus along the ray in [0, far]: sign change on a 1e-3 grid, then bisection to f64
-/// resolution. Two crossings closer than the grid step belong to rays within ~1e-3 of the silhouette.
-fn torus_hit(o: V, d: V, big_r: f64, r: f64, far: f64) -> Option<f64> {
-    let h = 1e-3;
-    let f = |t: f64| torus_quartic(o + d * t, big_r, r);
-    let mut t0 = 0.0;
-    let mut f0 = f(t0);
-    while t0 < far {
-        let t1 = t0 + h;
-        let f1 = f(t1);
-        if f0 > 0.0 && f1 <= 0.0 {
-            let (mut a, mut b) = (t0, t1);
-            for _ in 0..60 {
-                let m = 0.5 * (a + b);
-                if f(m) > 0.0 { a = m } else { b = m }
-            }
-            return Some(a);
-        }
-        (t0, f0) = (t1, f1);
-    }
-    None
 }
 
 /// Closest approach of the ray to the surface, min_t |sdf|, by a 1e-3 grid and golden-section refinement.
@@ -91,7 +52,7 @@ fn compare(
     let mut rep = Report { hits_compared: 0, max_dt: 0.0, mask_diffs_near_silhouette: 0, mask_diffs_elsewhere: 0 };
     for j in 0..cam.height {
         for i in 0..cam.width {
-            let (o, d) = ray64(&cam, i, j);
+            let (o, d) = cam.ray_f64(i, j);
             let ours = frame.t[j * cam.width + i];
             match (ours.is_finite(), reference(o, d)) {
                 (true, Some(t_ref)) => {
@@ -119,7 +80,8 @@ fn sphere_frames_match_quadratic() {
     let settings = TraceSettings::default();
     for cam in spec_frames() {
         let frame = trace(&sphere, &cam, &settings);
-        let rep = compare(&frame, |o, d| sphere_hit(o, d, 1.0), |o, d| (o - d * o.dot(&d)).norm() - 1.0, 1e-3);
+        let rep =
+            compare(&frame, |o, d| sphere_hit(o, d, V::zeros(), 1.0), |o, d| (o - d * o.dot(&d)).norm() - 1.0, 1e-3);
         let rep_abs = rep.mask_diffs_near_silhouette;
         println!(
             "sphere: {} hits compared, max |dt| = {:.2e}, mask differences near silhouette {rep_abs}, elsewhere {}",
