@@ -1,5 +1,6 @@
 //! Accuracy metrics: Chamfer distance between meshes and point clouds (SPEC section 4) over an
-//! exact k-d tree, reference points on analytic surfaces for it, and PSNR and SSIM of rendered images.
+//! exact k-d tree, reference points on analytic surfaces for it, the distance of a mesh to an analytic surface
+//! without a sampling floor, and PSNR and SSIM of rendered images.
 //!
 //! ```
 //! use nsr_train::eval::chamfer_points;
@@ -14,6 +15,7 @@
 mod chamfer;
 mod error;
 mod kdtree;
+mod mesh_distance;
 mod psnr;
 mod ssim;
 mod surface;
@@ -21,6 +23,7 @@ mod surface;
 pub use chamfer::{Chamfer, ChamferOptions, chamfer_mesh, chamfer_points, mean_nearest_distance};
 pub use error::{EvalError, Result};
 pub use kdtree::KdTree;
+pub use mesh_distance::{MeshDistance, point_triangle};
 pub use psnr::{MSE_FLOOR, mean_psnr, psnr};
 pub use ssim::{SSIM_WINDOW, ssim};
 pub use surface::ReferenceSurface;

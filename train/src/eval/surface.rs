@@ -3,7 +3,7 @@ use nsr_sdf::{Aabb, Points, Sdf, Vec3};
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use super::Result;
+use super::{Chamfer, MeshDistance, Result};
 
 /// Newton steps `p <- p - d(p) n(p)` taking each mesh sample onto the surface: one is exact for an exact distance
 /// (the step is the distance along the gradient to the nearest surface point); the second tightens fields that
@@ -56,6 +56,21 @@ impl<'a, S: Sdf + ?Sized> ReferenceSurface<'a, S> {
         }
         Ok(points)
     }
+
+    /// The two-sided distance between `mesh` and this surface, without a sampling floor: `forward` is the mean
+    /// |field| at `n` area-weighted samples of `mesh` (their distance to the surface, exact for exact
+    /// distances), `backward` the mean distance from `n` points of the surface ([`Self::sample`]) to the mesh's
+    /// triangles ([`MeshDistance`]), `chamfer` their average. Both draws are seeded by `seed`.
+    pub fn mesh_error(&self, mesh: &Mesh, n: usize, seed: u64) -> Result<Chamfer> {
+        let on_mesh = mesh.sample_surface(n, &mut Pcg64::seed_from_u64(seed))?;
+        let coord = |a: usize| on_mesh.iter().map(|p| p[a]).collect::<Vec<f32>>();
+        let (x, y, z) = (coord(0), coord(1), coord(2));
+        let mut d = vec![0.0; on_mesh.len()];
+        self.sdf.distance_batch(Points::new(&x, &y, &z), &mut d);
+        let forward = d.iter().map(|v| v.abs() as f64).sum::<f64>() / d.len().max(1) as f64;
+        let backward = MeshDistance::new(mesh).mean(&self.sample(n, seed)?);
+        Ok(Chamfer { forward, backward, chamfer: 0.5 * (forward + backward) })
+    }
 }
 
 #[cfg(test)]
@@ -82,6 +97,21 @@ mod tests {
         assert_eq!(points, surface.sample(4000, 3).unwrap(), "seeded");
         let e = surface.extent();
         assert!((e.max - Vec3::new(1.25, 1.25, 0.25)).amax() < 0.01 && (e.min + e.max).amax() < 0.01, "{e:?}");
+    }
+
+    #[test]
+    fn a_finer_mesh_is_nearer_the_surface() {
+        // Chords of a sphere of radius 1 meshed at spacing h sit about h^2 / 8 inside it: the error falls about
+        // fourfold as h halves, and both directions see it.
+        let sphere = nsr_sdf::primitives::Sphere::new(Vec3::zeros(), 1.0);
+        let bounds = Aabb::new(Vec3::repeat(-1.3), Vec3::repeat(1.3));
+        let surface = ReferenceSurface::new(&sphere, bounds, 40).unwrap();
+        let error = |res| surface.mesh_error(&MarchingCubes::new(res, bounds).extract(&sphere).unwrap(), 2000, 1);
+        let (coarse, fine) = (error(16).unwrap(), error(32).unwrap());
+        eprintln!("sphere: {coarse:?} at 16, {fine:?} at 32");
+        assert!(fine.chamfer < 0.5 * coarse.chamfer && fine.forward > 0.0 && fine.backward > 0.0);
+        let h = 2.6 / 31.0f64;
+        assert!(fine.chamfer < h * h, "{fine:?} against h^2 = {}", h * h);
     }
 
     #[test]
