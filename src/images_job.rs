@@ -162,9 +162,8 @@ pub fn eval_scene(
         .with_context(|| format!("{}: --resolution {resolution}", checkpoint.display()))?;
     let analytic = AnalyticScene::new(&cfg.implicit_function).with_context(|| format!("config `{name}`"))?;
     let sdf = analytic.sdf();
-    // The scene's own bounds with a margin of a few grid cells, or the run's box for an unbounded scene.
-    let bounds = sdf.bounds();
-    let scene_box = if bounds.is_finite() { bounds.padded(0.05 * (bounds.max - bounds.min).norm()) } else { box_ };
+    // The scene's own bounds with a margin, or the run's box for an unbounded scene.
+    let scene_box = analytic.padded_bounds().unwrap_or(box_);
     let reference = ReferenceSurface::new(sdf, scene_box, scene_resolution)
         .with_context(|| format!("config `{name}`: --scene-resolution {scene_resolution}"))?;
     let points = reference.sample(CHAMFER_SAMPLES, 1).with_context(|| format!("config `{name}`: its surface"))?;

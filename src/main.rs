@@ -4,6 +4,7 @@
 mod config;
 mod dataset_job;
 mod eval_job;
+mod front;
 mod images_job;
 mod job;
 mod points_job;
@@ -111,6 +112,11 @@ enum Command {
     /// budget, measured and reported as DIR/study.json, DIR/report.md and DIR/index.html with plots; a killed
     /// study run again re-runs only the unfinished variants.
     Study(study::StudyArgs),
+    /// Run time against error: one stage's settings swept over a grid, each timed and measured against a stated
+    /// reference (`trace`: sphere tracing against the closed form; `mesh`: marching cubes against the analytic
+    /// surface; `render`: volume rendering against a many-sample render of the model), written as
+    /// DIR/front.json, DIR/front.svg and DIR/report.md with the Pareto front and the shipped default marked.
+    Front(front::FrontArgs),
 }
 
 fn run(cli: &Cli) -> Result<()> {
@@ -120,6 +126,7 @@ fn run(cli: &Cli) -> Result<()> {
         }
         Some(Command::Eval(args)) => return eval_job::run(args),
         Some(Command::Study(args)) => return study::run(args),
+        Some(Command::Front(args)) => return front::run(args),
         Some(Command::Render { checkpoint, transforms, out, size }) => {
             trained::require_images(checkpoint, "nsr render")?;
             return images_job::render(checkpoint, transforms, out, size_flag(size)?);

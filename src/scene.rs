@@ -8,8 +8,9 @@ use nsr_render::rainbow;
 use nsr_sdf::primitives::{
     CappedCone, CappedCylinder, Capsule, Cuboid, Ellipsoid, Octahedron, Plane, RoundedBox, Sphere, Torus,
 };
+use nsr_sdf::ray::ExactHits;
 use nsr_sdf::scene::{Primitive, Scene, Shape};
-use nsr_sdf::{Sdf, Vec3};
+use nsr_sdf::{Aabb, Sdf, Vec3};
 use serde::Deserialize;
 
 #[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
@@ -154,7 +155,7 @@ impl PrimitiveConfig {
 /// What a config renders: one analytic shape coloured by a constant or the rainbow around its centre, or a
 /// scene of many shapes with a colour each.
 enum Model {
-    Single { sdf: Box<dyn Sdf>, center: Vec3 },
+    Single { sdf: Box<dyn Sdf>, center: Vec3, exact: Option<ExactHits> },
     Composed(Box<Scene>),
 }
 
@@ -168,25 +169,27 @@ fn positive(key: &str, v: f32) -> Result<f32> {
 
 fn build_model(cfg: &SdfConfig) -> Result<Model> {
     const K: &str = "implicit_function.sdf";
-    let single = |sdf: Box<dyn Sdf>, center| Ok(Model::Single { sdf, center });
+    let single = |sdf: Box<dyn Sdf>, center, exact| Ok(Model::Single { sdf, center, exact });
     match cfg {
         SdfConfig::Sphere { center, radius } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             let r = positive(&format!("{K}.radius.val"), radius.val)?;
-            single(Box::new(Sphere::new(c, r)), c)
+            let sphere = Sphere::new(c, r);
+            single(Box::new(sphere), c, Some(ExactHits::sphere(&sphere)))
         }
         SdfConfig::Torus { center, radii } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             let major = positive(&format!("{K}.radii.val[0]"), radii.val[0])?;
             let minor = positive(&format!("{K}.radii.val[1]"), radii.val[1])?;
-            single(Box::new(Torus::new(c, major, minor)), c)
+            let torus = Torus::new(c, major, minor);
+            single(Box::new(torus), c, Some(ExactHits::torus(&torus)))
         }
         SdfConfig::Box { center, side_lengths } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             for (i, &s) in side_lengths.val.iter().enumerate() {
                 positive(&format!("{K}.side_lengths.val[{i}]"), s)?;
             }
-            single(Box::new(Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5)), c)
+            single(Box::new(Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5)), c, None)
         }
         SdfConfig::Pyramid { levels, radius } => {
             Ok(Model::Composed(Box::new(Scene::pyramid(*levels, *radius).with_context(|| format!("key `{K}`"))?)))
@@ -232,6 +235,29 @@ impl AnalyticScene {
         match &self.model {
             Model::Single { sdf, .. } => sdf.as_ref(),
             Model::Composed(scene) => scene.as_ref(),
+        }
+    }
+
+    /// Its surface's box with a margin of 5% of its diagonal (a few cells of a marching-cubes grid), `None` for
+    /// an unbounded field (a plane).
+    pub fn padded_bounds(&self) -> Option<Aabb> {
+        let b = self.sdf().bounds();
+        b.is_finite().then(|| b.padded(0.05 * (b.max - b.min).norm()))
+    }
+
+    /// Its scene of many shapes (whose BVH can be bypassed), `None` for a single primitive.
+    pub fn scene(&self) -> Option<&Scene> {
+        match &self.model {
+            Model::Composed(scene) => Some(scene),
+            Model::Single { .. } => None,
+        }
+    }
+
+    /// Its first ray hits in closed form, where it has them (spheres and tori, alone or in a scene).
+    pub fn exact_hits(&self) -> Option<ExactHits> {
+        match &self.model {
+            Model::Single { exact, .. } => exact.clone(),
+            Model::Composed(scene) => ExactHits::scene(scene),
         }
     }
 

@@ -6,22 +6,12 @@
 mod common;
 
 use common::images::{SIZE, dataset_args, training_args};
+use common::{nsr, ok};
 use nsr_render::{Camera, Shading, TraceSettings, rainbow, trace};
 use nsr_sdf::Vec3;
 use nsr_sdf::primitives::Torus;
 use nsr_train::data::posed::{PosedDataset, PosedOptions};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn nsr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_nsr")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = nsr(args);
-    assert!(out.status.success(), "args {args:?}: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
 
 fn fails_with(args: &[&str], needles: &[&str]) {
     common::assert_one_line_error(&nsr(args), args, needles);

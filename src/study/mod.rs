@@ -9,9 +9,9 @@
 
 mod budget;
 mod grid;
-mod plots;
-mod record;
-mod report;
+pub(crate) mod plots;
+pub(crate) mod record;
+pub(crate) mod report;
 
 use crate::config;
 use crate::job::Job;

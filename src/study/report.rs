@@ -88,11 +88,12 @@ fn draw_plots(dir: &Path, study: &StudyRecord) -> Result<Vec<Plot>> {
                 let name = if others.is_empty() { m.name.to_string() } else { others.join(", ") };
                 match series.iter_mut().find(|s| s.label == name) {
                     Some(s) => s.points.push((x, y)),
-                    None => series.push(Series { label: name, points: vec![(x, y)] }),
+                    None => series.push(Series { label: name, points: vec![(x, y)], ..Default::default() }),
                 }
             }
             let title = format!("{} against {key}", m.name.to_uppercase());
-            let chart = Chart { title: &title, x_label: key, y_label: m.label, categories: &values };
+            let chart =
+                Chart { title: &title, x_label: key, y_label: m.label, categories: &values, ..Default::default() };
             let file = format!("plots/{}_vs_{}.svg", m.name, safe(key));
             add(file, format!("{} against the swept {key}", m.label), &chart, series)?;
         }
@@ -106,10 +107,11 @@ fn draw_plots(dir: &Path, study: &StudyRecord) -> Result<Vec<Plot>> {
             .map(|(v, r)| Series {
                 label: label(v),
                 points: r.timeline.iter().filter_map(|t| get(t).map(|y| (t.seconds, y))).collect(),
+                ..Default::default()
             })
             .collect();
         let title = format!("{} against training time", metric.to_uppercase());
-        let chart = Chart { title: &title, x_label: "training seconds", y_label: label_y, categories: &[] };
+        let chart = Chart { title: &title, x_label: "training seconds", y_label: label_y, ..Default::default() };
         let caption = format!("{label_y} during training, every variant (training seconds: evaluations excluded)");
         add(format!("plots/{metric}_vs_time.svg"), caption, &chart, series)?;
     }
@@ -117,10 +119,15 @@ fn draw_plots(dir: &Path, study: &StudyRecord) -> Result<Vec<Plot>> {
         .map(|(v, r)| Series {
             label: label(v),
             points: r.timeline.iter().filter_map(|t| t.loss.map(|l| (t.steps as f64, l))).collect(),
+            ..Default::default()
         })
         .collect();
-    let chart =
-        Chart { title: "Loss", x_label: "steps", y_label: "mean total loss since the last point", categories: &[] };
+    let chart = Chart {
+        title: "Loss",
+        x_label: "steps",
+        y_label: "mean total loss since the last point",
+        ..Default::default()
+    };
     add(
         "plots/loss.svg".into(),
         "Training loss of every variant (the mean over the steps between measurements)".into(),
@@ -131,7 +138,7 @@ fn draw_plots(dir: &Path, study: &StudyRecord) -> Result<Vec<Plot>> {
 }
 
 /// A number to `digits` decimals, or an en dash.
-fn num(v: Option<f64>, digits: usize) -> String {
+pub(crate) fn num(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
 
