@@ -201,9 +201,10 @@ fn march<F: RadianceField<f32> + ?Sized>(
     let mut alive: Vec<usize> = if per_ray > 0 { (0..r).collect() } else { Vec::new() };
     while !alive.is_empty() {
         let n = alive.len();
-        // Per live ray: its picked sample indices (the first `counts[a]` are the group, then its lookahead).
+        // Per live ray, its span `(from, count, end)` of `picked`: `count` sample indices of the group, then its
+        // lookahead up to `end`.
         let mut picked: Vec<usize> = Vec::with_capacity(n * width);
-        let mut spans: Vec<(usize, usize)> = Vec::with_capacity(n);
+        let mut spans: Vec<(usize, usize, usize)> = Vec::with_capacity(n);
         for &ray in &alive {
             let row = samples.t.row(ray);
             let from = picked.len();
@@ -225,17 +226,16 @@ fn march<F: RadianceField<f32> + ?Sized>(
             next[ray] = i;
             let count = picked.len() - from;
             picked.extend((i..per_ray).take(if count > 0 { lookahead } else { 0 }));
-            spans.push((from, count));
+            spans.push((from, count, picked.len()));
         }
         // The picked samples' points, ray after ray, evaluated in one call.
         let total = picked.len();
         if total == 0 {
             break; // every live ray skipped to its end
         }
-        let ends: Vec<usize> = spans.iter().skip(1).map(|s| s.0).chain([total]).collect();
         let mut points = Array2::zeros((total, 3));
         let mut dirs = Array2::zeros((total, 3));
-        for ((&ray, &(from, _)), &end) in alive.iter().zip(&spans).zip(&ends) {
+        for (&ray, &(from, _, end)) in alive.iter().zip(&spans) {
             for (k, &i) in (from..end).zip(&picked[from..end]) {
                 let p = rays[ray].at(samples.t[[ray, i]]);
                 for c in 0..3 {
@@ -253,7 +253,7 @@ fn march<F: RadianceField<f32> + ?Sized>(
             (Array2::zeros((n, width)), Array2::zeros((n, width)), Array2::zeros((n, width)));
         let mut colour = Array2::zeros((n * width, 3));
         let mut normal = sample_normals.as_ref().map(|_| Array2::zeros((n * width, 3)));
-        for (a, ((&ray, &(from, _)), &end)) in alive.iter().zip(&spans).zip(&ends).enumerate() {
+        for (a, (&ray, &(from, _, end))) in alive.iter().zip(&spans).enumerate() {
             let mut last = 0.0;
             for j in 0..width {
                 let k = from + j;
@@ -272,7 +272,7 @@ fn march<F: RadianceField<f32> + ?Sized>(
         let tape = Tape::<f32>::new();
         let mut tau = density.optical_depth(&tape.constant(geometry), &tape.constant(delta)).value().clone();
         // The lookahead samples only complete the group's last interval; theirs belong to the next group.
-        for (a, &(_, count)) in spans.iter().enumerate() {
+        for (a, &(_, count, _)) in spans.iter().enumerate() {
             tau.slice_mut(s![a, count..]).fill(0.0);
         }
         let normal_var = normal.map(|a| tape.constant(a));
@@ -290,7 +290,7 @@ fn march<F: RadianceField<f32> + ?Sized>(
                 m.normal[ray] += Vec3::new(nv[[a, 0]], nv[[a, 1]], nv[[a, 2]]) * t_in;
             }
             if keep_weights {
-                let (from, count) = spans[a];
+                let (from, count, _) = spans[a];
                 let w = c.weights.value();
                 for j in 0..count {
                     m.weights[[ray, picked[from + j]]] = w[[a, j]] * t_in;

@@ -68,20 +68,6 @@ impl Blend8<'_> {
             o[l * F..][..F].copy_from_slice(&acc);
         }
     }
-
-    /// [`Blend8::level`] for any feature count.
-    fn level_any(&self, f: usize, u: &[[f64; 3]], out: &mut [f32], width: usize, l: usize) {
-        for (u, o) in u.iter().zip(out.chunks_exact_mut(width)) {
-            let (row, weight) = self.corners(u);
-            let o = &mut o[l * f..][..f];
-            o.fill(0.0);
-            for c in 0..CORNERS {
-                for (o, &v) in o.iter_mut().zip(&self.rows[row[c] * f..][..f]) {
-                    *o += weight[c] * v;
-                }
-            }
-        }
-    }
 }
 
 /// Instant-NGP's hash primes (the first is 1, so a row of the x axis stays coherent in memory).
@@ -248,12 +234,17 @@ impl HashGrid {
             for (l, level) in levels.iter().enumerate() {
                 let rows = &src[l * rows * self.features..][..rows * self.features];
                 let blend = Blend8 { grid: self, level, rows };
+                // Every count `validate` allows (1 to 8) is compiled on its own.
                 match self.features {
                     1 => blend.level::<1>(&u, &mut encoded, width, l),
                     2 => blend.level::<2>(&u, &mut encoded, width, l),
+                    3 => blend.level::<3>(&u, &mut encoded, width, l),
                     4 => blend.level::<4>(&u, &mut encoded, width, l),
+                    5 => blend.level::<5>(&u, &mut encoded, width, l),
+                    6 => blend.level::<6>(&u, &mut encoded, width, l),
+                    7 => blend.level::<7>(&u, &mut encoded, width, l),
                     8 => blend.level::<8>(&u, &mut encoded, width, l),
-                    f => blend.level_any(f, &u, &mut encoded, width, l),
+                    f => panic!("hash grid: {f} features per level, expected 1 to 8 (HashGrid::validate)"),
                 }
             }
             for (o, e) in out.rows_mut().into_iter().zip(encoded.chunks_exact(width)) {
