@@ -1,8 +1,9 @@
 //! W5's fast recipe, `volsdf_fast`: one training step (2048 rays, the samples whose density matters, 2048 eikonal
 //! points, one Adam update) and one 128 x 128 held-out view of the lego (`../shared/data`, or `$NSR_DATA`). Timed
 //! from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a step's cost follows the geometry, and
-//! a fresh network's thick shell keeps several times the samples of a trained one), else after 200 steps from
-//! the geometric initialisation. Every timed step starts from the same weights (restored outside the timing).
+//! a fresh network's thick shell keeps several times the samples of a trained one), timed with that run's own
+//! config (its density, sampler and renderer), else after 200 steps from the geometric initialisation of the
+//! shipped config. Every timed step starts from the same weights (restored outside the timing).
 //!
 //! `cargo bench -p nsr-train --bench w5`
 
@@ -16,7 +17,7 @@ use nsr_render::volume::render_image;
 use nsr_train::RunRng;
 use nsr_train::checkpoint::{load_checkpoint, load_params};
 use nsr_train::driver::Task;
-use nsr_train::images::{ImagesConfig, ImagesTask};
+use nsr_train::images::{ImagesConfig, ImagesData, ImagesTask, SavedImages};
 use rand::SeedableRng;
 use std::hint::black_box;
 use std::time::Duration;
@@ -27,16 +28,29 @@ const WARM_UP: u64 = 200;
 /// The step count the timed steps claim: past every schedule (all grid levels active).
 const TRAINED: u64 = 1 << 40;
 
-/// The task from the checkpoint or after the warm-up, with its optimiser and generator.
-fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
-    let mut rng = RunRng::seed_from_u64(cfg.seed);
+/// The task from the checkpoint (with its run's config, reading the data from `shipped`'s directory) or after the
+/// warm-up of the shipped config, with its optimiser and generator.
+fn warmed(shipped: ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
     let out = std::env::temp_dir().join(format!("nsr-w5-{}", std::process::id()));
-    let mut task = ImagesTask::new(cfg, &out, &mut rng).expect("the volsdf_fast task");
+    let checkpoint = std::env::var_os("NSR_W5_CHECKPOINT").map(|path| {
+        let path = std::path::PathBuf::from(path);
+        let ckpt = load_checkpoint(&path).expect("NSR_W5_CHECKPOINT loads");
+        let run = SavedImages::from_json(&ckpt.task, &path).expect("NSR_W5_CHECKPOINT is an image run");
+        (path, ckpt, run.images)
+    });
+    let cfg = match &checkpoint {
+        Some((.., run)) => ImagesConfig {
+            data: ImagesData { data_dir: shipped.data.data_dir.clone(), ..run.data.clone() },
+            ..run.clone()
+        },
+        None => shipped,
+    };
+    let mut rng = RunRng::seed_from_u64(cfg.seed);
+    let mut task = ImagesTask::new(&cfg, &out, &mut rng).expect("the volsdf_fast task");
     let mut adam = Adam::new(cfg.training.lr);
-    let warm_up = match std::env::var_os("NSR_W5_CHECKPOINT") {
-        Some(path) => {
-            let ckpt = load_checkpoint(std::path::Path::new(&path)).expect("NSR_W5_CHECKPOINT loads");
-            load_params(task.params_mut(), &ckpt.weights, std::path::Path::new(&path)).expect("volsdf_fast networks");
+    let warm_up = match &checkpoint {
+        Some((path, ckpt, _)) => {
+            load_params(task.params_mut(), &ckpt.weights, path).expect("volsdf_fast networks");
             3
         }
         None => WARM_UP,
@@ -52,7 +66,7 @@ fn w5(c: &mut Criterion) {
     let Some(cfg) = lego_config("w5", "volsdf_fast") else { return };
     let mut g = c.benchmark_group("w5");
     g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(2));
-    let (mut task, mut adam, mut rng) = warmed(&cfg);
+    let (mut task, mut adam, mut rng) = warmed(cfg);
     let start: Vec<Array2<f32>> = task.params().iter().map(|p| p.value().clone()).collect();
     g.bench_function("volsdf_fast_step", |b| time_steps(b, &mut task, &mut adam, &mut rng, &start, TRAINED));
     let field = task.frozen();
