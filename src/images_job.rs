@@ -82,34 +82,57 @@ pub fn eval_views(checkpoint: &Path, transforms: &Path, size: Option<[usize; 2]>
         ..saved.images.posed_options()
     };
     let data = PosedDataset::load(dir, &options)?;
-    let (scores, psnr, ssim) = score_views(&renderer, data.train_views(), transforms)?;
+    let (scores, mean) = score_views(&renderer, data.train_views(), transforms)?;
     let report = serde_json::json!({
         "checkpoint": checkpoint, "transforms": transforms, "image_size": [w, h], "views": scores,
-        "psnr": psnr, "ssim": ssim,
+        "psnr": mean.psnr, "ssim": mean.ssim, "thickness": mean.thickness,
     });
     write_json(json, &report)?;
-    println!("mean over {} views: PSNR {psnr:.2} dB, SSIM {ssim:.4} -> {}", scores.len(), json.display());
+    println!("mean over {} views: {mean} -> {}", scores.len(), json.display());
     Ok(())
 }
 
-/// Every view of `views` (from `source`) rendered and scored, printed one a line: the scores and their mean PSNR
-/// and SSIM.
-fn score_views(renderer: &ViewRenderer, views: &[PosedView], source: &Path) -> Result<(Vec<ViewScore>, f64, f64)> {
+/// The means of views' scores.
+pub struct MeanScores {
+    /// Mean PSNR, dB.
+    pub psnr: f64,
+    /// Mean SSIM.
+    pub ssim: f64,
+    /// Mean surface thickness ([`ViewScore::thickness`]) over the views that show a surface.
+    pub thickness: Option<f64>,
+}
+
+impl std::fmt::Display for MeanScores {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PSNR {:.2} dB, SSIM {:.4}", self.psnr, self.ssim)?;
+        match self.thickness {
+            Some(t) => write!(f, ", surface thickness {t:.4}"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Every view of `views` (from `source`) rendered and scored, printed one a line: the scores and their means.
+fn score_views(renderer: &ViewRenderer, views: &[PosedView], source: &Path) -> Result<(Vec<ViewScore>, MeanScores)> {
     let mut scores = Vec::new();
     for view in views {
         let s = renderer.score(view).with_context(|| format!("{}: view {}", source.display(), view.file_index()))?;
-        println!("view {} ({}): PSNR {:.2} dB, SSIM {:.4}", s.index, s.image.display(), s.psnr, s.ssim);
+        let thickness = s.thickness.map_or(String::new(), |t| format!(", surface thickness {t:.4}"));
+        println!("view {} ({}): PSNR {:.2} dB, SSIM {:.4}{thickness}", s.index, s.image.display(), s.psnr, s.ssim);
         scores.push(s);
     }
-    let n = scores.len() as f64;
-    let psnr = scores.iter().map(|s| s.psnr).sum::<f64>() / n;
-    let ssim = scores.iter().map(|s| s.ssim).sum::<f64>() / n;
-    Ok((scores, psnr, ssim))
+    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let mean = MeanScores {
+        psnr: mean(scores.iter().map(|s| s.psnr).collect()).unwrap_or(f64::NAN),
+        ssim: mean(scores.iter().map(|s| s.ssim).collect()).unwrap_or(f64::NAN),
+        thickness: mean(scores.iter().filter_map(|s| s.thickness).collect()),
+    };
+    Ok((scores, mean))
 }
 
-/// Mean PSNR and SSIM of the checkpoint's renders of its run's held-out views (`data.holdout_every`), as training
+/// The mean scores of the checkpoint's renders of its run's held-out views (`data.holdout_every`), as training
 /// loaded them; none when the run held out no view or its views are smaller than the SSIM window.
-pub fn held_out_scores(checkpoint: &Path) -> Result<Option<(f64, f64)>> {
+pub fn held_out_scores(checkpoint: &Path) -> Result<Option<MeanScores>> {
     let (renderer, saved) = ViewRenderer::load(checkpoint)?;
     let [w, h] = saved.images.data.image_size;
     if w < SSIM_WINDOW || h < SSIM_WINDOW {
@@ -119,8 +142,8 @@ pub fn held_out_scores(checkpoint: &Path) -> Result<Option<(f64, f64)>> {
     if data.held_out_views().is_empty() {
         return Ok(None);
     }
-    let (_, psnr, ssim) = score_views(&renderer, data.held_out_views(), data.json_path())?;
-    Ok(Some((psnr, ssim)))
+    let (_, mean) = score_views(&renderer, data.held_out_views(), data.json_path())?;
+    Ok(Some(mean))
 }
 
 /// The folder and split of a `transforms_<split>.json`.

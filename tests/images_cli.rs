@@ -281,6 +281,13 @@ fn check_eval(root: &Path, volsdf: &Path, data: &Path) {
         (psnr, ssim) = (psnr + p / 3.0, ssim + q / 3.0);
     }
     assert!((e["psnr"].as_f64().unwrap() - psnr).abs() < 1e-12 && (e["ssim"].as_f64().unwrap() - ssim).abs() < 1e-12);
+    // The surface thickness of every view that shows one: a spread of depths along rays, so positive and less
+    // than the sampled depth range; the mean is over those views.
+    let thick: Vec<f64> = views.iter().filter_map(|v| v["thickness"].as_f64()).collect();
+    assert!(!thick.is_empty() && thick.iter().all(|&t| t > 0.0 && t < 4.0), "{views:?}");
+    let mean = thick.iter().sum::<f64>() / thick.len() as f64;
+    assert!((e["thickness"].as_f64().unwrap() - mean).abs() < 1e-12, "{e}");
+    assert!(out.lines().last().unwrap().contains("surface thickness"), "{out}");
     assert_eq!(e["image_size"], serde_json::json!([16, 16]));
     // Rendering is deterministic, so a second evaluation gives the same numbers bit for bit.
     let again = root.join("eval-again.json");

@@ -1,8 +1,9 @@
-//! `nsr study` end to end through the binary, on a tiny dataset made here: a two-variant sweep finishes with its
-//! records, report and plots, and its page loads in headless Chromium (every image, no console message); a study
-//! SIGKILLed after its first variant re-runs only the second, and a variant SIGKILLed part way resumes from its
-//! checkpoint and ends at its step budget; bad sweeps and budgets are one line, exit code 2,
-//! before anything runs.
+//! `nsr study` end to end through the binary, on a tiny dataset of the torus made here: a two-variant sweep
+//! finishes with its records (PSNR, SSIM, surface thickness, and with `--scene torus` the Chamfer distance to the
+//! true surface), report and plots, and its page loads in headless Chromium (every image, no console message); a
+//! study SIGKILLed after its first variant re-runs only the second, and a variant SIGKILLed part way resumes from
+//! its checkpoint and ends at its step budget; bad sweeps, budgets and scenes are one line, exit code 2, before
+//! anything runs.
 
 mod common;
 
@@ -44,7 +45,9 @@ fn study_args(data: &Path, out: &Path, extra: &[&str]) -> Vec<String> {
 #[test]
 fn a_two_variant_study_finishes_with_its_report_and_its_page_loads_in_a_browser() {
     let (_root, data, dir) = scratch();
-    let args = study_args(&data, &dir, &["--sweep", "renderer.beta=0.05,0.2", "--budget", "12steps"]);
+    // The dataset is of the torus, so `--scene torus` measures each variant's surface against the true one.
+    let args =
+        study_args(&data, &dir, &["--sweep", "renderer.beta=0.05,0.2", "--budget", "12steps", "--scene", "torus"]);
     let out = nsr(&args);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let study = json(&dir.join("study.json"));
@@ -55,17 +58,27 @@ fn a_two_variant_study_finishes_with_its_report_and_its_page_loads_in_a_browser(
         assert_eq!(v["config"]["renderer"]["beta"], beta);
         let r = &v["result"];
         assert_eq!(r["steps"], 12, "the step budget is exact: {r}");
-        for key in ["psnr", "ssim", "training_seconds", "wall_seconds"] {
+        for key in ["psnr", "ssim", "thickness", "training_seconds", "wall_seconds"] {
             assert!(r[key].as_f64().is_some_and(f64::is_finite), "{key}: {r}");
         }
+        // Both surfaces lie in the scene box (diagonal ~5), so a Chamfer distance is positive and below it.
+        assert!(r["chamfer"].as_f64().is_some_and(|c| c > 0.0 && c < 5.0), "chamfer: {r}");
+        let scene = json(&dir.join(v["name"].as_str().map(|n| format!("variants/{n}/scene_chamfer.json")).unwrap()));
+        assert_eq!(scene["chamfer"]["chamfer"], r["chamfer"], "{scene}");
         assert_eq!(r["timeline"].as_array().unwrap().len(), 4, "{r}"); // --timeline 4 of 12 steps: every 3rd
         for file in [&r["colour"], &r["geometry"]] {
             assert!(dir.join(file.as_str().unwrap()).is_file(), "{file}");
         }
     }
-    for file in
-        ["index.html", "report.md", "plots/psnr_vs_renderer.beta.svg", "plots/psnr_vs_time.svg", "plots/loss.svg"]
-    {
+    for file in [
+        "index.html",
+        "report.md",
+        "plots/psnr_vs_renderer.beta.svg",
+        "plots/thickness_vs_renderer.beta.svg",
+        "plots/chamfer_vs_renderer.beta.svg",
+        "plots/psnr_vs_time.svg",
+        "plots/loss.svg",
+    ] {
         assert!(dir.join(file).is_file(), "{file} missing");
     }
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
@@ -216,6 +229,7 @@ fn bad_sweeps_and_budgets_are_one_line_before_anything_runs() {
         (&["--sweep", "renderer.alpha=1", "--sweep", "renderer.alpha=2"], &["swept twice"]),
         (&["--budget", "5 minutes"], &["--budget `5 minutes`", "400steps"]),
         (&["--budget", "0s"], &["--budget `0s`"]),
+        (&["--scene", "no_such_scene"], &["no_such_scene"]),
     ] {
         let args = study_args(&data, &dir, extra);
         common::assert_one_line_error(&nsr(&args), &args, needles);

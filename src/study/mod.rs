@@ -210,8 +210,8 @@ fn run_variant(job: Job, dir: &Path, scene: Option<&Scene>) -> Result<record::Va
     let mut result = record::from_summary(task, &summary, 0.0);
     if task == "images" {
         let checkpoint = dir.join("checkpoints/images");
-        if let Some((psnr, ssim)) = images_job::held_out_scores(&checkpoint)? {
-            (result.psnr, result.ssim) = (Some(psnr), Some(ssim));
+        if let Some(mean) = images_job::held_out_scores(&checkpoint)? {
+            (result.psnr, result.ssim, result.thickness) = (Some(mean.psnr), Some(mean.ssim), mean.thickness);
         }
         if let (Some(scene), Some(_)) = (scene, &geometry) {
             let json = dir.join("scene_chamfer.json");

@@ -58,6 +58,8 @@ pub struct VariantResult {
     pub psnr: Option<f64>,
     /// Mean SSIM on the held-out views.
     pub ssim: Option<f64>,
+    /// Mean surface thickness on the held-out views: the spread of the weights along rays that hit, scene units.
+    pub thickness: Option<f64>,
     /// Chamfer distance: to the held-out points (points), to the analytic scene (images with `--scene`).
     pub chamfer: Option<f64>,
     /// VolSDF's beta at the end.
@@ -166,6 +168,7 @@ pub fn from_summary(task: &str, summary: &Value, wall_seconds: f64) -> VariantRe
         loss: number(&summary["losses"]["total"]),
         psnr: number(&summary["held_out"]["psnr"]),
         ssim: None,
+        thickness: None,
         chamfer: number(&summary["chamfer"]["chamfer"]),
         beta: number(&summary["beta"]),
         timeline,

@@ -17,9 +17,10 @@ struct Metric {
     get: fn(&VariantResult) -> Option<f64>,
 }
 
-const METRICS: [Metric; 3] = [
+const METRICS: [Metric; 4] = [
     Metric { name: "psnr", label: "PSNR on held-out views (dB)", get: |r| r.psnr },
     Metric { name: "ssim", label: "SSIM on held-out views", get: |r| r.ssim },
+    Metric { name: "thickness", label: "Surface thickness (weights' depth spread)", get: |r| r.thickness },
     Metric { name: "chamfer", label: "Chamfer distance", get: |r| r.chamfer },
 ];
 
@@ -142,7 +143,7 @@ pub(crate) fn num(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
 
-/// One table row's cells after the pictures: PSNR, SSIM, Chamfer, beta, steps, training s, wall s, status.
+/// One table row's cells after the pictures: PSNR, SSIM, thickness, Chamfer, beta, steps, training s, wall s, status.
 fn numbers(v: &VariantRecord) -> Vec<String> {
     let r = v.result.as_ref();
     let status = match (v.status, &v.error) {
@@ -152,6 +153,7 @@ fn numbers(v: &VariantRecord) -> Vec<String> {
     vec![
         num(r.and_then(|r| r.psnr), 2),
         num(r.and_then(|r| r.ssim), 4),
+        num(r.and_then(|r| r.thickness), 4),
         num(r.and_then(|r| r.chamfer), 5),
         num(r.and_then(|r| r.beta), 4),
         r.map_or("–".into(), |r| r.steps.to_string()),
@@ -161,12 +163,13 @@ fn numbers(v: &VariantRecord) -> Vec<String> {
     ]
 }
 
-const HEADERS: [&str; 11] = [
+const HEADERS: [&str; 12] = [
     "variant",
     "colour",
     "geometry",
     "PSNR (dB)",
     "SSIM",
+    "thickness",
     "Chamfer",
     "beta",
     "steps",

@@ -52,6 +52,9 @@ pub struct VolumeRays {
     pub depth: Vec<f32>,
     /// `sum w`.
     pub opacity: Vec<f32>,
+    /// The standard deviation of the depths the ray's weights fall at, `sqrt(sum w t^2 / sum w - (sum w t /
+    /// sum w)^2)` (0 where `sum w` is 0): how thick the surface the ray sees is along it.
+    pub spread: Vec<f32>,
     /// `sum w n`, for fields that provide normals.
     pub normal: Option<Vec<Vec3>>,
 }
@@ -90,8 +93,8 @@ pub fn render_rays<F: RadianceField<f32> + Sync + ?Sized>(
     }
     let n = rays.len();
     let with_normals = field.normals(&Array2::zeros((0, 3))).is_some();
-    let (mut colour, mut depth, mut opacity, mut normal) =
-        (vec![Vec3::zeros(); n], vec![0.0; n], vec![0.0; n], vec![Vec3::zeros(); n]);
+    let (mut colour, mut depth, mut opacity, mut spread, mut normal) =
+        (vec![Vec3::zeros(); n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![Vec3::zeros(); n]);
     let balanced = n.div_ceil(4 * rayon::current_num_threads()).max(MIN_CHUNK);
     let chunk = settings.chunk_size.min(balanced);
     let bounds = field.bounds();
@@ -99,12 +102,13 @@ pub fn render_rays<F: RadianceField<f32> + Sync + ?Sized>(
         .zip(colour.par_chunks_mut(chunk))
         .zip(depth.par_chunks_mut(chunk))
         .zip(opacity.par_chunks_mut(chunk))
+        .zip(spread.par_chunks_mut(chunk))
         .zip(normal.par_chunks_mut(chunk))
-        .for_each(|((((rays, colour), depth), opacity), normal)| {
-            let out = Chunk { colour, depth, opacity, normal: with_normals.then_some(normal) };
+        .for_each(|(((((rays, colour), depth), opacity), spread), normal)| {
+            let out = Chunk { colour, depth, opacity, spread, normal: with_normals.then_some(normal) };
             render_chunk(field, rays, settings, &bounds, out);
         });
-    VolumeRays { colour, depth, opacity, normal: with_normals.then_some(normal) }
+    VolumeRays { colour, depth, opacity, spread, normal: with_normals.then_some(normal) }
 }
 
 /// One chunk's slices of the output (`normal` when the field has normals).
@@ -112,6 +116,7 @@ struct Chunk<'a> {
     colour: &'a mut [Vec3],
     depth: &'a mut [f32],
     opacity: &'a mut [f32],
+    spread: &'a mut [f32],
     normal: Option<&'a mut [Vec3]>,
 }
 
@@ -135,10 +140,12 @@ fn render_chunk<F: RadianceField<f32> + ?Sized>(
     out.colour.fill(bg);
     out.depth.fill(0.0);
     out.opacity.fill(0.0);
+    out.spread.fill(0.0);
     for (a, &k) in active.iter().enumerate() {
         out.colour[k] = marched.colour[a] + bg * marched.transmittance[a];
         out.depth[k] = marched.depth[a];
         out.opacity[k] = marched.opacity[a];
+        out.spread[k] = marched.moments[a].spread();
     }
     if let Some(normal) = out.normal {
         normal.fill(Vec3::zeros());
@@ -167,8 +174,33 @@ struct Marched {
     opacity: Vec<f32>,
     normal: Vec<Vec3>,
     transmittance: Vec<f32>,
+    /// The weights' depth moments, for [`VolumeRays::spread`].
+    moments: Vec<Moments>,
     /// `R x S` weights when asked for (the coarse pass), else empty.
     weights: Array2<f32>,
+}
+
+/// `sum w`, `sum w t` and `sum w t^2` of a ray, in f64: the spread is a small difference of the last two over the
+/// first (a 0.01 spread at depth 4 is 1e-4 of 16), which f32 sums would round away.
+#[derive(Clone, Copy, Debug, Default)]
+struct Moments([f64; 3]);
+
+impl Moments {
+    fn add(&mut self, w: f32, t: f32) {
+        let (w, t) = (w as f64, t as f64);
+        self.0[0] += w;
+        self.0[1] += w * t;
+        self.0[2] += w * t * t;
+    }
+
+    fn spread(&self) -> f32 {
+        let [w, wt, wt2] = self.0;
+        if w <= 0.0 {
+            return 0.0;
+        }
+        let mean = wt / w;
+        (wt2 / w - mean * mean).max(0.0).sqrt() as f32
+    }
 }
 
 /// Marches `rays` through their `samples` in groups, dropping rays whose transmittance fell below the threshold.
@@ -192,6 +224,7 @@ fn march<F: RadianceField<f32> + ?Sized>(
         opacity: vec![0.0; r],
         normal: vec![Vec3::zeros(); if normals { r } else { 0 }],
         transmittance: vec![1.0; r],
+        moments: vec![Moments::default(); r],
         weights: Array2::zeros(if keep_weights { (r, per_ray) } else { (0, 0) }),
     };
     let density = &settings.density;
@@ -280,6 +313,7 @@ fn march<F: RadianceField<f32> + ?Sized>(
             composite(&tape.constant(tau), &tape.constant(colour), &tape.constant(t), [0.0; 3], normal_var.as_ref());
         let (colour, depth, opacity, trans) =
             (c.colour.value(), c.depth.value(), c.opacity.value(), c.transmittance.value());
+        let w = c.weights.value();
         for (a, &ray) in alive.iter().enumerate() {
             let t_in = m.transmittance[ray];
             m.colour[ray] += Vec3::new(colour[[a, 0]], colour[[a, 1]], colour[[a, 2]]) * t_in;
@@ -289,11 +323,12 @@ fn march<F: RadianceField<f32> + ?Sized>(
                 let nv = nv.value();
                 m.normal[ray] += Vec3::new(nv[[a, 0]], nv[[a, 1]], nv[[a, 2]]) * t_in;
             }
-            if keep_weights {
-                let (from, count, _) = spans[a];
-                let w = c.weights.value();
-                for j in 0..count {
-                    m.weights[[ray, picked[from + j]]] = w[[a, j]] * t_in;
+            let (from, count, _) = spans[a];
+            for j in 0..count {
+                let i = picked[from + j];
+                m.moments[ray].add(w[[a, j]] * t_in, samples.t[[ray, i]]);
+                if keep_weights {
+                    m.weights[[ray, i]] = w[[a, j]] * t_in;
                 }
             }
             m.transmittance[ray] = t_in * trans[[a, 0]];

@@ -10,8 +10,9 @@
 //! the opacity is within `2 E|X - t_hit|` of it.
 
 use crate::common::*;
-use nsr_render::volume::DensityKind;
+use nsr_render::volume::{DensityKind, SdfField, render_rays};
 use nsr_sdf::Vec3;
+use nsr_sdf::primitives::Sphere;
 
 /// Checks depth and normal of a through-ray against one-sided bounds `(below, above)` on `E[(t_hit - X)^+]`,
 /// `E[(X - t_hit)^+]` (unnormalised); returns the worst error / bound.
@@ -117,4 +118,33 @@ fn unbiased_neus_sphere_becomes_a_sharp_opaque_surface_as_s_grows() {
         }
     }
     eprintln!("unbiased NeuS sphere: worst error / bound: opacity {worst_opacity:.3}, depth/normal {worst_hit:.3}");
+}
+
+/// Through the centre (b = 0) of a sphere with a sharp front (beta 1e-4) and density alpha inside, the weights
+/// fall off as a geometric sequence, `w_i ~ q^i` at `t_i = t_0 + i h` (`q = e^{-alpha h}`) for the `2 / h` samples
+/// inside, so their depths spread as that truncated discrete exponential's do (about `1 / alpha`). A ray that misses
+/// has no weight and spread 0.
+#[test]
+fn the_spread_of_a_sharp_solid_is_the_exponential_falloff_of_its_density() {
+    let n = 4000;
+    let h = (FAR - NEAR) as f64 / n as f64;
+    for alpha in [5.0f64, 20.0, 100.0] {
+        let kind = DensityKind::VolSdf { alpha: alpha as f32, beta: 1e-4 };
+        let margin = kind.margin(1e-9, FAR - NEAR).unwrap();
+        let field = SdfField::new(Sphere::new(Vec3::zeros(), 1.0), [1.0; 3], margin);
+        let out = render_rays(&field, &parallel_rays(&[0.0, 1.5]), &settings(kind, n));
+        let q = (-alpha * h).exp();
+        let inside = (2.0 / h).round() as i32;
+        let [w, wi, wi2] = (0..inside).fold([0.0f64; 3], |[a, b, c], i| {
+            let v = q.powi(i);
+            [a + v, b + v * i as f64, c + v * (i as f64).powi(2)]
+        });
+        let expect = h * (wi2 / w - (wi / w).powi(2)).sqrt();
+        // Tolerance: each weight carries the f32 rounding of up to ~2000 transmittance products (2000 EPS32 =
+        // 2.4e-4 relative), and the two samples within 5 beta of the surface are off the geometric sequence by
+        // e^-5 / 2 of the first weight (a 3e-5 share of the variance): 3e-4 of the spread covers both.
+        let got = out.spread[0] as f64;
+        assert!((got / expect - 1.0).abs() <= 3e-4, "alpha {alpha}: spread {got} vs {expect}");
+        assert_eq!(out.spread[1], 0.0, "a miss has no spread");
+    }
 }

@@ -58,6 +58,8 @@ pub struct ViewScore {
     pub psnr: f64,
     /// SSIM ([`crate::eval::ssim`]).
     pub ssim: f64,
+    /// [`RenderedView::thickness`]: `None` when no pixel has a surface.
+    pub thickness: Option<f64>,
 }
 
 impl ViewRenderer {
@@ -119,12 +121,14 @@ impl ViewRenderer {
     /// Renders `view`'s camera and compares the colours with its image.
     pub fn score(&self, view: &PosedView) -> Result<ViewScore> {
         let cam = view.camera();
-        let rgb = self.render(cam).rgb();
+        let rendered = self.render(cam);
+        let rgb = rendered.rgb();
         Ok(ViewScore {
             index: view.file_index(),
             image: view.path().to_path_buf(),
             psnr: psnr(&rgb, view.image())?,
             ssim: ssim(&rgb, view.image(), cam.width, cam.height)?,
+            thickness: rendered.thickness(),
         })
     }
 }
@@ -132,6 +136,17 @@ impl ViewRenderer {
 impl RenderedView {
     fn size(&self) -> (usize, usize) {
         (self.image.camera.width, self.image.camera.height)
+    }
+
+    /// How thick the surface looks: the mean, over the pixels whose opacity exceeds [`SURFACE_OPACITY`], of the
+    /// spread of their weights along the ray ([`nsr_render::volume::VolumeRays::spread`], scene units). A sharp
+    /// surface gives about one sample interval, a blurred one (large beta, small s) more; `None` when no pixel
+    /// has a surface.
+    pub fn thickness(&self) -> Option<f64> {
+        let px = &self.image.pixels;
+        let hit: Vec<f64> =
+            px.spread.iter().zip(&px.opacity).filter(|&(_, &a)| a > SURFACE_OPACITY).map(|(&s, _)| s as f64).collect();
+        (!hit.is_empty()).then(|| hit.iter().sum::<f64>() / hit.len() as f64)
     }
 
     /// The composited colours, `3 (j width + i) + channel` (the layout [`psnr`] and [`ssim`] compare).
@@ -205,6 +220,7 @@ mod tests {
         let pixels = VolumeRays {
             colour: vec![Vec3::new(0.0, 0.5, 1.0); n],
             depth: depth.iter().zip(&opacity).map(|(d, a)| d.unwrap_or(0.0) * a).collect(),
+            spread: (0..n).map(|k| [0.1, 0.2, 0.9, 0.3][k % 4]).collect(),
             opacity,
             normal: None,
         };
@@ -225,5 +241,8 @@ mod tests {
         assert_eq!(v.colour_png().get_pixel(1, 1).0, [0, 128, 255]);
         assert_eq!(&v.rgb()[..3], [0.0, 0.5, 1.0]);
         assert!(view(vec![None; 4], vec![0.0; 4], None).normal_png().is_none());
+        // The three pixels above the surface opacity (spreads 0.1, 0.2 and 0.3; not the 0.9 of the faint one).
+        assert!((v.thickness().unwrap() - 0.2).abs() < 1e-7);
+        assert_eq!(view(vec![None; 4], vec![0.2; 4], None).thickness(), None);
     }
 }
