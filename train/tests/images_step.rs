@@ -1,5 +1,6 @@
 //! The image-training step three ways that must agree: the geometry terms fused or on the tape, and the colour
-//! term with every sample on the tape or only those a selection keeps (with nothing left out, the same).
+//! term with every sample on the tape or only those a selection keeps (with nothing left out, the same; with
+//! nothing kept, the step falls back to every sample).
 
 use nsr_autodiff::ndarray::Array2;
 use nsr_render::Ray;
@@ -80,6 +81,23 @@ fn a_selection_that_keeps_everything_is_the_plain_step() {
     let ls = tape_step(&mut selected, &b, Some(&all), &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
     assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
     assert_same_grads(&plain, &selected);
+}
+
+#[test]
+fn a_selection_that_keeps_nothing_falls_back_to_the_plain_step() {
+    let b = batch();
+    let (mut plain, mut selected) = (network(), network());
+    let lp = tape_step(&mut plain, &b, None, &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
+    // Every sample below the threshold: nothing kept, so a step on the selection alone would have no colour
+    // gradient at all.
+    let (r, s) = b.samples.t.dim();
+    let none = Selection::from_tau(&Array2::from_elem((r, s), 1e-9), 1e-3, 0.0);
+    assert!(none.kept.is_empty());
+    let ls = tape_step(&mut selected, &b, Some(&none), &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
+    assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
+    assert_same_grads(&plain, &selected);
+    let colour_head = selected.params.iter().find(|p| p.name().starts_with("color.")).unwrap();
+    assert!(colour_head.grad().iter().any(|g| *g != 0.0), "the colour term has a gradient");
 }
 
 #[test]

@@ -180,6 +180,11 @@ pub fn fused_geometry_applies(net: &RadianceNetwork) -> bool {
 /// The losses and their gradients, left in the network's parameters: the colour term on the tape (every sample,
 /// or those `selection` keeps), the geometry terms by the fused pass of the points fit on the trunk's distance
 /// network when `fused_geometry` (else on the tape too).
+///
+/// A selection that keeps no sample at all (no ray comes near a surface: a field that lost its surface, or one
+/// that none of the batch's views sees) would leave the colour term, and a learned beta, without any gradient;
+/// the step then takes every sample as the plain step does, so the faint density everywhere still pulls a surface
+/// towards what the images show.
 pub fn tape_step(
     net: &mut RadianceNetwork,
     batch: &ImageBatch,
@@ -189,6 +194,7 @@ pub fn tape_step(
     background: [f32; 3],
     fused_geometry: bool,
 ) -> ImageLosses {
+    let selection = selection.filter(|s| !s.kept.is_empty());
     let tape = Tape::new();
     let w = net.params.leaves(&tape);
     let on_tape = density.on_tape(&w);
