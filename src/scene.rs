@@ -189,7 +189,8 @@ fn build_model(cfg: &SdfConfig) -> Result<Model> {
             for (i, &s) in side_lengths.val.iter().enumerate() {
                 positive(&format!("{K}.side_lengths.val[{i}]"), s)?;
             }
-            single(Box::new(Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5)), c, None)
+            let cuboid = Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5);
+            single(Box::new(cuboid), c, Some(ExactHits::cuboid(&cuboid)))
         }
         SdfConfig::Pyramid { levels, radius } => {
             Ok(Model::Composed(Box::new(Scene::pyramid(*levels, *radius).with_context(|| format!("key `{K}`"))?)))
@@ -253,7 +254,7 @@ impl AnalyticScene {
         }
     }
 
-    /// Its first ray hits in closed form, where it has them (spheres and tori, alone or in a scene).
+    /// Its first ray hits in closed form, where it has them (spheres, boxes and tori, alone or in a scene).
     pub fn exact_hits(&self) -> Option<ExactHits> {
         match &self.model {
             Model::Single { exact, .. } => exact.clone(),

@@ -107,7 +107,7 @@ fn render_front_of_a_tiny_volsdf_and_bad_input() {
     let missing = root.path().join("no_such_checkpoint");
     fails(&["front", "render", "--checkpoint", s(&missing), "--out", s(&out)], &["no_such_checkpoint"]);
     fails(&["front", "trace", "--out", s(&out)], &["--config-name"]);
-    fails(&["front", "trace", "--config-name", "box", "--out", s(&out)], &["config `box`", "closed-form"]);
+    fails(&["front", "trace", "--config-name", "composed_large", "--out", s(&out)], &["composed_large", "closed-form"]);
     fails(&["front", "trace", "--config-name", "torus", "--iters", "0,8", "--out", s(&out)], &["--iters `0,8`"]);
     fails(&["front", "trace", "--config-name", "torus", "--error", "psnr", "--out", s(&out)], &["--error `psnr`"]);
     fails(&["front", "mesh", "--config-name", "torus", "--checkpoint", s(&ckpt), "--out", s(&out)], &["--checkpoint"]);

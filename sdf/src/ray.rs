@@ -1,11 +1,12 @@
 //! Closed-form first hits of rays, in f64, for the shapes that have one: the references sphere tracing is
 //! measured against (the closed-form tests of `nsr-verify`, `nsr front trace`).
 //!
-//! A sphere's hit is the smaller root of its quadratic; a torus' is its quartic
+//! A sphere's hit is the smaller root of its quadratic; a box's the latest entry over its three slabs; a torus' is
+//! its quartic
 //! `(|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2)` bracketed on a grid of [`TORUS_STEP`] along the ray (inside the
 //! torus' bounding sphere) and bisected to f64 resolution, so two crossings closer than the step (a ray within
-//! about the step of the silhouette) can be missed. A scene of spheres and tori placed by similarity transforms
-//! hits where the nearest of its shapes does.
+//! about the step of the silhouette) can be missed. A scene of spheres, boxes and tori placed by similarity
+//! transforms hits where the nearest of its shapes does.
 //!
 //! ```
 //! use nsr_sdf::Vec3;
@@ -17,7 +18,7 @@
 //! ```
 
 use crate::Vec3;
-use crate::primitives::{Sphere, Torus};
+use crate::primitives::{Cuboid, Sphere, Torus};
 use crate::scene::{Primitive, Scene, Shape};
 use nalgebra::Matrix3;
 
@@ -34,6 +35,26 @@ pub fn sphere_hit(o: Vec3d, d: Vec3d, center: Vec3d, radius: f64) -> Option<f64>
     let b = oc.dot(&d);
     let disc = b * b - (oc.norm_squared() - radius * radius);
     (disc >= 0.0).then(|| -b - disc.sqrt()).filter(|t| *t >= 0.0)
+}
+
+/// Distance along the unit ray `(o, d)` to where it enters the box of half extents `half` around `center`, if it
+/// does at `t >= 0`: the latest entry into the three slabs, when it comes before the earliest exit (a ray
+/// starting inside has none; a direction parallel to a slab keeps the ray in it or misses).
+pub fn box_hit(o: Vec3d, d: Vec3d, center: Vec3d, half: Vec3d) -> Option<f64> {
+    let (mut enter, mut exit) = (f64::NEG_INFINITY, f64::INFINITY);
+    for a in 0..3 {
+        let (lo, hi) = (center[a] - half[a], center[a] + half[a]);
+        if d[a] == 0.0 {
+            if o[a] < lo || o[a] > hi {
+                return None;
+            }
+            continue;
+        }
+        let (t0, t1) = ((lo - o[a]) / d[a], (hi - o[a]) / d[a]);
+        enter = enter.max(t0.min(t1));
+        exit = exit.min(t0.max(t1));
+    }
+    (enter <= exit && enter >= 0.0).then_some(enter)
 }
 
 /// The torus' quartic at `p` (the torus around the z axis through the origin): positive outside.
@@ -77,6 +98,7 @@ pub fn torus_hit(o: Vec3d, d: Vec3d, major: f64, minor: f64, far: f64) -> Option
 #[derive(Clone, Copy, Debug)]
 enum Kind {
     Sphere { center: Vec3d, radius: f64 },
+    Box { center: Vec3d, half: Vec3d },
     Torus { center: Vec3d, major: f64, minor: f64 },
 }
 
@@ -101,6 +123,7 @@ impl Placed {
         let (o, d) = (self.to_local * (o - self.translation) / self.scale, self.to_local * d);
         let t = match self.kind {
             Kind::Sphere { center, radius } => sphere_hit(o, d, center, radius),
+            Kind::Box { center, half } => box_hit(o, d, center, half),
             Kind::Torus { center, major, minor } => torus_hit(o - center, d, major, minor, far / self.scale),
         };
         t.map(|t| t * self.scale).filter(|t| *t <= far)
@@ -111,7 +134,7 @@ fn f64s(v: Vec3) -> Vec3d {
     v.cast::<f64>()
 }
 
-/// The closed-form first hits of a sphere, a torus or a scene of them.
+/// The closed-form first hits of a sphere, a box, a torus or a scene of them.
 #[derive(Clone, Debug)]
 pub struct ExactHits {
     shapes: Vec<Placed>,
@@ -124,13 +147,19 @@ impl ExactHits {
         Self { shapes: vec![Placed::identity(kind)] }
     }
 
+    /// The hits of `cuboid` (axis-aligned in its frame).
+    pub fn cuboid(cuboid: &Cuboid) -> Self {
+        let kind = Kind::Box { center: f64s(cuboid.center), half: f64s(cuboid.half_extents) };
+        Self { shapes: vec![Placed::identity(kind)] }
+    }
+
     /// The hits of `torus` (around the z axis).
     pub fn torus(torus: &Torus) -> Self {
         let kind = Kind::Torus { center: f64s(torus.center), major: torus.major as f64, minor: torus.minor as f64 };
         Self { shapes: vec![Placed::identity(kind)] }
     }
 
-    /// The hits of `scene`, or `None` when one of its shapes is neither a sphere nor a torus.
+    /// The hits of `scene`, or `None` when one of its shapes is not a sphere, a box or a torus.
     pub fn scene(scene: &Scene) -> Option<Self> {
         scene.shapes().iter().map(Self::shape).collect::<Option<Vec<_>>>().map(|shapes| Self { shapes })
     }
@@ -138,6 +167,7 @@ impl ExactHits {
     fn shape(shape: &Shape) -> Option<Placed> {
         let kind = match shape.primitive() {
             Primitive::Sphere(s) => Self::sphere(s).shapes[0].kind,
+            Primitive::Cuboid(b) => Self::cuboid(b).shapes[0].kind,
             Primitive::Torus(t) => Self::torus(t).shapes[0].kind,
             _ => return None,
         };
@@ -175,6 +205,13 @@ mod tests {
         let scene = Scene::new(vec![
             (Shape::new(Torus::new(Vec3::zeros(), 1.0, 0.25)).scaled(0.8).rotated(turn), [1.0; 3]),
             (Shape::new(Sphere::new(Vec3::new(0.5, 0.0, 0.0), 0.5)).scaled(0.5).translated(Vec3::z()), [1.0; 3]),
+            (
+                Shape::new(Cuboid::new(Vec3::zeros(), Vec3::new(0.3, 0.2, 0.4)))
+                    .rotated(turn.inverse())
+                    .scaled(1.2)
+                    .translated(Vec3::new(-0.6, 0.0, -0.5)),
+                [1.0; 3],
+            ),
         ])
         .unwrap();
         let hits = ExactHits::scene(&scene).unwrap();
@@ -194,8 +231,8 @@ mod tests {
 
     #[test]
     fn a_scene_with_another_primitive_has_no_closed_form() {
-        let b = crate::primitives::Cuboid::new(Vec3::zeros(), Vec3::repeat(0.5));
-        assert!(ExactHits::scene(&Scene::new(vec![(Shape::new(b), [1.0; 3])]).unwrap()).is_none());
+        let o = crate::primitives::Octahedron::new(Vec3::zeros(), 0.5);
+        assert!(ExactHits::scene(&Scene::new(vec![(Shape::new(o), [1.0; 3])]).unwrap()).is_none());
     }
 
     #[test]
@@ -207,5 +244,28 @@ mod tests {
         let t = torus.first_hit(Vec3d::new(-3.0, 0.0, 0.0), Vec3d::x(), 5.0).unwrap();
         assert!((t - 1.75).abs() < 1e-12, "{t}");
         assert_eq!(torus.first_hit(Vec3d::new(-3.0, 0.0, 0.0), Vec3d::x(), 1.7), None);
+    }
+
+    #[test]
+    fn box_hits_enter_the_nearest_face_and_parallel_rays_stay_in_their_slab() {
+        let hits = ExactHits::cuboid(&Cuboid::new(Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.5, 1.0, 0.25)));
+        // Along the axes: the face at x = -0.5 from x = -3; the face at z = 1.25 from above; a ray parallel to the
+        // x slab but outside the y one misses; a ray starting inside has no hit.
+        let t = hits.first_hit(Vec3d::new(-3.0, 0.2, 1.1), Vec3d::x(), 10.0).unwrap();
+        assert!((t - 2.5).abs() < 1e-12, "{t}");
+        let t = hits.first_hit(Vec3d::new(0.1, -0.3, 4.0), -Vec3d::z(), 10.0).unwrap();
+        assert!((t - 2.75).abs() < 1e-12, "{t}");
+        assert_eq!(hits.first_hit(Vec3d::new(-3.0, 1.5, 1.0), Vec3d::x(), 10.0), None);
+        assert_eq!(hits.first_hit(Vec3d::new(0.0, 0.0, 1.0), Vec3d::y(), 10.0), None);
+        // Diagonal rays that hit land on the surface of the exact box field.
+        let b = Cuboid::new(Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.5, 1.0, 0.25));
+        let o = Vec3d::new(2.0, -2.5, 2.0);
+        for k in 0..100 {
+            // Aimed at points inside the box, so every ray hits.
+            let target = Vec3d::new(0.01 * k as f64 - 0.5, 0.02 * k as f64 - 1.0, 1.0);
+            let d = (target - o).normalize();
+            let t = hits.first_hit(o, d, 10.0).unwrap_or_else(|| panic!("ray {k} misses"));
+            on_surface(&b, o, d, t);
+        }
     }
 }

@@ -1,5 +1,5 @@
-//! The sphere-tracing front: one frame of an analytic scene with closed-form hits (spheres and tori, alone or in
-//! a scene) traced over `max_iters` x `eps` x BVH on/off, each setting timed (the median frame) and its depth
+//! The sphere-tracing front: one frame of an analytic scene with closed-form hits (spheres, boxes and tori, alone
+//! or in a scene) traced over `max_iters` x `eps` x BVH on/off, each setting timed (the median frame) and its depth
 //! image compared with the closed form's ([`nsr_sdf::ray::ExactHits`]) at every pixel.
 
 use super::record::{FrontRecord, Setting};
@@ -62,7 +62,7 @@ pub fn run(args: &FrontArgs) -> Result<FrontRecord> {
     let shipped = cfg.renderer.settings().with_context(|| source.clone())?;
     let scene = AnalyticScene::new(&cfg.implicit_function).with_context(|| source.clone())?;
     let exact = scene.exact_hits().ok_or_else(|| {
-        anyhow!("{source}: its shapes have no closed-form ray hits (the trace front needs spheres and tori)")
+        anyhow!("{source}: its shapes have no closed-form ray hits (the trace front needs spheres, boxes and tori)")
     })?;
     let [w, h] = size_flag(&args.size)?.unwrap_or(cfg.data.image_size);
     let camera = cfg.cameras.turntable(Turntable::ANALYTIC).cameras(w, h).with_context(|| source.clone())?[0];
@@ -99,7 +99,7 @@ pub fn run(args: &FrontArgs) -> Result<FrontRecord> {
     let mut front = record(
         "trace",
         format!("config `{name}`, camera 0 of its turntable, {w}x{h}"),
-        "the closed-form first hit of every pixel's ray (spheres: the quadratic; tori: the quartic), in f64",
+        "the closed-form first hit of every pixel's ray (sphere: quadratic, box: slabs, torus: quartic), in f64",
         format!("the median over {} rounds of the seconds a frame's trace takes (every core)", args.repeats),
         error_name,
         true,
