@@ -68,34 +68,36 @@ fn fused_geometry_terms_equal_the_tape() {
     assert_same_grads(&tape, &fused);
 }
 
+/// Steps `b` with `selection` and without one, checks the two agree (losses and every gradient), and returns the
+/// network stepped with the selection.
+fn assert_selected_step_is_the_plain_step(b: &ImageBatch, selection: &Selection) -> RadianceNetwork {
+    let (mut plain, mut selected) = (network(), network());
+    let lp = tape_step(&mut plain, b, None, &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
+    let ls = tape_step(&mut selected, b, Some(selection), &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
+    assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
+    assert_same_grads(&plain, &selected);
+    selected
+}
+
 #[test]
 fn a_selection_that_keeps_everything_is_the_plain_step() {
     let b = batch();
-    let (mut plain, mut selected) = (network(), network());
-    let lp = tape_step(&mut plain, &b, None, &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
     // Threshold 0 keeps every sample with any optical depth, termination 0 every sample of every ray.
     let (r, s) = b.samples.t.dim();
-    let tau = Array2::from_elem((r, s), 1.0);
-    let all = Selection::from_tau(&tau, 0.0, 0.0);
+    let all = Selection::from_tau(&Array2::from_elem((r, s), 1.0), 0.0, 0.0);
     assert_eq!(all.kept.len(), r * s);
-    let ls = tape_step(&mut selected, &b, Some(&all), &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
-    assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
-    assert_same_grads(&plain, &selected);
+    assert_selected_step_is_the_plain_step(&b, &all);
 }
 
 #[test]
 fn a_selection_that_keeps_nothing_falls_back_to_the_plain_step() {
     let b = batch();
-    let (mut plain, mut selected) = (network(), network());
-    let lp = tape_step(&mut plain, &b, None, &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
     // Every sample below the threshold: nothing kept, so a step on the selection alone would have no colour
     // gradient at all.
     let (r, s) = b.samples.t.dim();
     let none = Selection::from_tau(&Array2::from_elem((r, s), 1e-9), 1e-3, 0.0);
     assert!(none.kept.is_empty());
-    let ls = tape_step(&mut selected, &b, Some(&none), &DENSITY.into(), &WEIGHTS, [0.2; 3], true);
-    assert!((lp.total - ls.total).abs() <= 1e-6 * lp.total.abs(), "{lp:?} vs {ls:?}");
-    assert_same_grads(&plain, &selected);
+    let selected = assert_selected_step_is_the_plain_step(&b, &none);
     let colour_head = selected.params.iter().find(|p| p.name().starts_with("color.")).unwrap();
     assert!(colour_head.grad().iter().any(|g| *g != 0.0), "the colour term has a gradient");
 }
