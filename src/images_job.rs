@@ -121,11 +121,11 @@ fn score_views(renderer: &ViewRenderer, views: &[PosedView], source: &Path) -> R
         println!("view {} ({}): PSNR {:.2} dB, SSIM {:.4}{thickness}", s.index, s.image.display(), s.psnr, s.ssim);
         scores.push(s);
     }
-    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    let average = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     let mean = MeanScores {
-        psnr: mean(scores.iter().map(|s| s.psnr).collect()).unwrap_or(f64::NAN),
-        ssim: mean(scores.iter().map(|s| s.ssim).collect()).unwrap_or(f64::NAN),
-        thickness: mean(scores.iter().filter_map(|s| s.thickness).collect()),
+        psnr: average(scores.iter().map(|s| s.psnr).collect()).unwrap_or(f64::NAN),
+        ssim: average(scores.iter().map(|s| s.ssim).collect()).unwrap_or(f64::NAN),
+        thickness: average(scores.iter().filter_map(|s| s.thickness).collect()),
     };
     Ok((scores, mean))
 }

@@ -18,7 +18,7 @@ const DEFAULT_SIZE: [usize; 2] = [64, 64];
 
 /// The colours of a render of `field` with `settings`, as `[r, g, b, ...]`.
 fn colours(field: &FrozenField, camera: &nsr_render::Camera, settings: &VolumeSettings) -> Vec<f32> {
-    render_image(field, camera, settings).pixels.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
+    render_image(field, camera, settings).pixels.rgb()
 }
 
 /// Runs the volume-rendering front of `args`.

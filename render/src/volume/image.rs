@@ -59,6 +59,13 @@ pub struct VolumeRays {
     pub normal: Option<Vec<Vec3>>,
 }
 
+impl VolumeRays {
+    /// The colours as one list, ray after ray and channel fastest (`3 k + c`): the layout images are compared in.
+    pub fn rgb(&self) -> Vec<f32> {
+        self.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
+    }
+}
+
 /// A volume-rendered camera image (row-major, row 0 at the top).
 #[derive(Clone, Debug, PartialEq)]
 pub struct VolumeImage {

@@ -1,7 +1,7 @@
 //! The trained networks as radiance fields for `nsr_render::volume`: on a training tape ([`TapeField`]: the
 //! parameters are leaves there, so a loss on the composited colours reaches them), and frozen for images
-//! ([`FrozenField`]: no tape, the fused inference path where it applies, and empty space answered by an occupancy
-//! grid without running the networks).
+//! ([`FrozenField`]: no tape, the fused inference path where it applies, and an occupancy grid's clearance, so
+//! the image renderer skips empty space without running the networks).
 
 use crate::model::{Activation, Harmonic, NeuralSdf, RadianceLayout, RadianceNetwork};
 use nsr_autodiff::fused::{Dense, DenseStack};
@@ -123,7 +123,7 @@ impl FrozenField {
         Self::new(net, scene, empty)
     }
 
-    /// Geometry and colour at `points` (all of them evaluated), as the renderer's [`FieldValues`].
+    /// Geometry and colour at `points`, as the renderer's [`FieldValues`].
     fn evaluate(&self, points: Array2<f32>, dirs: Array2<f32>) -> FieldValues<f32> {
         let Some((trunk, colour)) = &self.stacks else {
             let tape = Tape::new();
@@ -159,28 +159,10 @@ impl RadianceField<f32> for FrozenField {
         FieldOutput { geometry: points.constant(v.geometry), colour: points.constant(v.colour) }
     }
 
+    /// Every point through the networks: the image renderer has already passed over the samples the grid
+    /// vouches for ([`RadianceField::clearance`]), so asking the grid again here would find none.
     fn eval_values(&self, points: Array2<f32>, dirs: Array2<f32>) -> FieldValues<f32> {
-        let Some(empty) = &self.empty else { return self.evaluate(points, dirs) };
-        let n = points.nrows();
-        let bounds: Vec<Option<f32>> =
-            points.rows().into_iter().map(|p| empty.bound(Vec3::new(p[0], p[1], p[2]))).collect();
-        let live: Vec<usize> = (0..n).filter(|&i| bounds[i].is_none()).collect();
-        let mut geometry = Array2::zeros((n, 1));
-        let mut colour = Array2::zeros((n, 3));
-        for (i, b) in bounds.iter().enumerate() {
-            if let Some(b) = b {
-                geometry[[i, 0]] = *b;
-            }
-        }
-        if !live.is_empty() {
-            let pick = |a: &Array2<f32>| a.select(nsr_autodiff::ndarray::Axis(0), &live);
-            let v = self.evaluate(pick(&points), pick(&dirs));
-            for (k, &i) in live.iter().enumerate() {
-                geometry[[i, 0]] = v.geometry[[k, 0]];
-                colour.row_mut(i).assign(&v.colour.row(k));
-            }
-        }
-        FieldValues { geometry, colour }
+        self.evaluate(points, dirs)
     }
 
     fn bounds(&self) -> Aabb {

@@ -193,13 +193,8 @@ impl ImagesTask {
             return Ok(None);
         }
         let settings = self.settings();
-        let renders: Vec<Vec<f32>> = held
-            .iter()
-            .map(|v| {
-                let img = render_image(field, v.camera(), &settings);
-                img.pixels.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
-            })
-            .collect();
+        let renders: Vec<Vec<f32>> =
+            held.iter().map(|v| render_image(field, v.camera(), &settings).pixels.rgb()).collect();
         let views =
             renders.iter().zip(held).map(|(r, v)| psnr(r, v.image())).collect::<std::result::Result<Vec<_>, _>>()?;
         let mean = mean_psnr(renders.iter().zip(held).map(|(r, v)| (&r[..], v.image())))?;

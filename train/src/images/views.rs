@@ -151,7 +151,7 @@ impl RenderedView {
 
     /// The composited colours, `3 (j width + i) + channel` (the layout [`psnr`] and [`ssim`] compare).
     pub fn rgb(&self) -> Vec<f32> {
-        self.image.pixels.colour.iter().flat_map(|c| [c.x, c.y, c.z]).collect()
+        self.image.pixels.rgb()
     }
 
     /// The colour picture.
