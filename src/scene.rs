@@ -155,7 +155,7 @@ impl PrimitiveConfig {
 /// What a config renders: one analytic shape coloured by a constant or the rainbow around its centre, or a
 /// scene of many shapes with a colour each.
 enum Model {
-    Single { sdf: Box<dyn Sdf>, center: Vec3, exact: Option<ExactHits> },
+    Single { sdf: Box<dyn Sdf>, center: Vec3, exact: ExactHits },
     Composed(Box<Scene>),
 }
 
@@ -175,14 +175,14 @@ fn build_model(cfg: &SdfConfig) -> Result<Model> {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             let r = positive(&format!("{K}.radius.val"), radius.val)?;
             let sphere = Sphere::new(c, r);
-            single(Box::new(sphere), c, Some(ExactHits::sphere(&sphere)))
+            single(Box::new(sphere), c, ExactHits::primitive(&sphere.into()))
         }
         SdfConfig::Torus { center, radii } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
             let major = positive(&format!("{K}.radii.val[0]"), radii.val[0])?;
             let minor = positive(&format!("{K}.radii.val[1]"), radii.val[1])?;
             let torus = Torus::new(c, major, minor);
-            single(Box::new(torus), c, Some(ExactHits::torus(&torus)))
+            single(Box::new(torus), c, ExactHits::primitive(&torus.into()))
         }
         SdfConfig::Box { center, side_lengths } => {
             let c = finite_point(&format!("{K}.center.val"), center.val)?;
@@ -190,7 +190,7 @@ fn build_model(cfg: &SdfConfig) -> Result<Model> {
                 positive(&format!("{K}.side_lengths.val[{i}]"), s)?;
             }
             let cuboid = Cuboid::new(c, Vec3::from(side_lengths.val) * 0.5);
-            single(Box::new(cuboid), c, Some(ExactHits::cuboid(&cuboid)))
+            single(Box::new(cuboid), c, ExactHits::primitive(&cuboid.into()))
         }
         SdfConfig::Pyramid { levels, radius } => {
             Ok(Model::Composed(Box::new(Scene::pyramid(*levels, *radius).with_context(|| format!("key `{K}`"))?)))
@@ -254,8 +254,8 @@ impl AnalyticScene {
         }
     }
 
-    /// Its first ray hits in closed form, where it has them (spheres, boxes and tori, alone or in a scene).
-    pub fn exact_hits(&self) -> Option<ExactHits> {
+    /// Its first ray hits in closed form.
+    pub fn exact_hits(&self) -> ExactHits {
         match &self.model {
             Model::Single { exact, .. } => exact.clone(),
             Model::Composed(scene) => ExactHits::scene(scene),

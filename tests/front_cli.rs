@@ -66,6 +66,23 @@ fn trace_front_of_the_pyramid_with_and_without_the_bvh() {
 }
 
 #[test]
+fn trace_front_of_a_scene_of_every_primitive_kind() {
+    // composed_large: 1000 shapes of all nine kinds (capsules, cones, octahedra, rounded boxes, ...).
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("trace");
+    let args = ["front", "trace", "--config-name", "composed_large", "--size", "32", "32", "--iters", "256"];
+    ok(&[&args[..], &["--eps", "1e-5", "--repeats", "1", "--out", s(&dir)]].concat());
+    // 256 iterations with the BVH on and off, and the default (64, 1e-5, BVH on).
+    let settings = check_front(&dir, 3);
+    // Given iterations enough, the tracer and the closed form agree on every pixel's hit or miss, and the hits
+    // are within verify's closed_form tolerance (1e-4).
+    for converged in settings.iter().filter(|v| v["params"]["max_iters"] == "256") {
+        assert_eq!(converged["metrics"]["wrong"], 0.0, "{converged}");
+        assert!(converged["metrics"]["hit_max"].as_f64().unwrap() < 1e-4, "{converged}");
+    }
+}
+
+#[test]
 fn mesh_front_of_the_torus() {
     let root = tempfile::tempdir().unwrap();
     let dir = root.path().join("mesh");
@@ -107,7 +124,6 @@ fn render_front_of_a_tiny_volsdf_and_bad_input() {
     let missing = root.path().join("no_such_checkpoint");
     fails(&["front", "render", "--checkpoint", s(&missing), "--out", s(&out)], &["no_such_checkpoint"]);
     fails(&["front", "trace", "--out", s(&out)], &["--config-name"]);
-    fails(&["front", "trace", "--config-name", "composed_large", "--out", s(&out)], &["composed_large", "closed-form"]);
     fails(&["front", "trace", "--config-name", "torus", "--iters", "0,8", "--out", s(&out)], &["--iters `0,8`"]);
     fails(&["front", "trace", "--config-name", "torus", "--error", "psnr", "--out", s(&out)], &["--error `psnr`"]);
     fails(&["front", "mesh", "--config-name", "torus", "--checkpoint", s(&ckpt), "--out", s(&out)], &["--checkpoint"]);

@@ -1,16 +1,17 @@
-//! The sphere-tracing front: one frame of an analytic scene with closed-form hits (spheres, boxes and tori, alone
-//! or in a scene) traced over `max_iters` x `eps` x BVH on/off, each setting timed (the median frame) and its depth
-//! image compared with the closed form's ([`nsr_sdf::ray::ExactHits`]) at every pixel.
+//! The sphere-tracing front: one frame of an analytic scene (any primitive, alone or in a scene) traced over
+//! `max_iters` x `eps` x BVH on/off, each setting timed (the median frame) and its depth image compared with the
+//! closed form's ([`nsr_sdf::ray::ExactHits`]) at every pixel.
 
 use super::record::{FrontRecord, Setting};
 use super::{FrontArgs, list, median_seconds, record, short};
 use crate::render_job::RenderConfig;
 use crate::scene::AnalyticScene;
 use crate::{config, size_flag};
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use nsr_render::config::Turntable;
 use nsr_render::{TraceImage, TraceSettings, trace_into};
 use nsr_sdf::Sdf;
+use rayon::prelude::*;
 
 /// How a traced frame differs from the closed form.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -61,13 +62,12 @@ pub fn run(args: &FrontArgs) -> Result<FrontRecord> {
     let cfg: RenderConfig = config::parse(tree, &source)?;
     let shipped = cfg.renderer.settings().with_context(|| source.clone())?;
     let scene = AnalyticScene::new(&cfg.implicit_function).with_context(|| source.clone())?;
-    let exact = scene.exact_hits().ok_or_else(|| {
-        anyhow!("{source}: its shapes have no closed-form ray hits (the trace front needs spheres, boxes and tori)")
-    })?;
+    let exact = scene.exact_hits();
     let [w, h] = size_flag(&args.size)?.unwrap_or(cfg.data.image_size);
     let camera = cfg.cameras.turntable(Turntable::ANALYTIC).cameras(w, h).with_context(|| source.clone())?[0];
     let far = shipped.far as f64;
     let reference: Vec<Option<f64>> = (0..w * h)
+        .into_par_iter()
         .map(|k| {
             let (o, d) = camera.ray_f64(k % w, k / w);
             exact.first_hit(o, d, far).filter(|t| *t >= shipped.near as f64)
@@ -99,7 +99,7 @@ pub fn run(args: &FrontArgs) -> Result<FrontRecord> {
     let mut front = record(
         "trace",
         format!("config `{name}`, camera 0 of its turntable, {w}x{h}"),
-        "the closed-form first hit of every pixel's ray (sphere: quadratic, box: slabs, torus: quartic), in f64",
+        "the closed-form first hit of every pixel's ray (quadrics and slabs; the torus: its quartic), in f64",
         format!("the median over {} rounds of the seconds a frame's trace takes (every core)", args.repeats),
         error_name,
         true,

@@ -1,7 +1,8 @@
 //! Sphere tracing against closed-form ray intersections, every pixel of 256x256 SPEC turntable frames.
 //!
 //! References are computed in f64 from the ray alone (`nsr_sdf::ray`): the sphere by the quadratic, the torus by
-//! bracketing and bisecting the quartic `(|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2)` along the ray. Tolerances:
+//! bracketing and bisecting the quartic `(|p|^2 + R^2 - r^2)^2 - 4 R^2 (x^2 + y^2)` along the ray, every other
+//! primitive by the quadrics and slabs that bound it. Tolerances:
 //! - hit distance 1e-4 (issue 2): the tracer stops within eps = 1e-5 of the surface, and t differs from the true
 //!   crossing by about eps / cos(incidence), plus f32 rounding of t ~ 3.6 (4e-7);
 //! - hit masks may differ only for rays whose closest approach to the surface is within 1e-3 (the silhouette band):
@@ -9,8 +10,11 @@
 
 use nsr_render::camera::{UpAxis, surround};
 use nsr_render::{Camera, TraceImage, TraceSettings, trace};
-use nsr_sdf::primitives::{Sphere, Torus};
-use nsr_sdf::ray::{sphere_hit, torus_hit};
+use nsr_sdf::primitives::{
+    CappedCone, CappedCylinder, Capsule, Cuboid, Ellipsoid, Octahedron, RoundedBox, Sphere, Torus,
+};
+use nsr_sdf::ray::{ExactHits, sphere_hit, torus_hit};
+use nsr_sdf::scene::{Primitive, Scene, Shape};
 use nsr_sdf::{Sdf, Vec3};
 
 type V = nalgebra::Vector3<f64>;
@@ -122,6 +126,44 @@ fn torus_frames_match_quartic() {
         assert!(rep.hits_compared > 2_000, "the torus covers about 5% of the SPEC frame");
         assert!(rep.max_dt <= 1e-4, "max |t - t_ref| = {:e}", rep.max_dt);
         assert_eq!(rep.mask_diffs_elsewhere, 0);
+    }
+}
+
+#[test]
+fn every_primitive_kind_matches_its_closed_form() {
+    let o = Vec3::zeros();
+    let kinds: [Primitive; 8] = [
+        Cuboid::new(o, Vec3::new(0.8, 0.5, 0.6)).into(),
+        RoundedBox::new(o, Vec3::new(0.8, 0.5, 0.6), 0.2).into(),
+        CappedCylinder::new(o, 0.6, 0.8).into(),
+        Capsule::new(Vec3::new(0.0, 0.0, -0.6), Vec3::new(0.0, 0.0, 0.6), 0.45).into(),
+        CappedCone::new(o, 0.8, 0.8, 0.0).into(),
+        CappedCone::new(o, 0.8, 0.7, 0.3).into(),
+        Octahedron::new(o, 1.0).into(),
+        Ellipsoid::new(o, Vec3::new(1.0, 0.5, 0.7)).into(),
+    ];
+    let turn = nalgebra::UnitQuaternion::from_euler_angles(0.4, -0.3, 0.9);
+    for primitive in kinds {
+        let scene = Scene::new(vec![(Shape::new(primitive).rotated(turn), [1.0; 3])]).unwrap();
+        let exact = ExactHits::scene(&scene);
+        let far = TraceSettings::default().far as f64;
+        for cam in spec_frames() {
+            let frame = trace(&scene, &cam, &TraceSettings::default());
+            let rep = compare(
+                &frame,
+                |o, d| exact.first_hit(o, d, far),
+                |o, d| closest_approach(o, d, far, |p| scene.distance(p.cast()) as f64),
+                1e-3,
+            );
+            let kind = primitive.kind();
+            println!(
+                "{kind}: {} hits compared, max |dt| = {:.2e}, mask differences near silhouette {}, elsewhere {}",
+                rep.hits_compared, rep.max_dt, rep.mask_diffs_near_silhouette, rep.mask_diffs_elsewhere
+            );
+            assert!(rep.hits_compared > 1_000, "{kind}: {} hits", rep.hits_compared);
+            assert!(rep.max_dt <= 1e-4, "{kind}: max |t - t_ref| = {:e}", rep.max_dt);
+            assert_eq!(rep.mask_diffs_elsewhere, 0, "{kind}");
+        }
     }
 }
 

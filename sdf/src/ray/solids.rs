@@ -1,0 +1,112 @@
+//! The span of a line `(o, d)` in each convex primitive, in the primitive's frame and in f64: every primitive but
+//! the torus is convex, so its boundary is crossed at most twice and slabs and quadrics find the crossings exactly.
+
+use super::Vec3d;
+use super::span::Span;
+use crate::Vec3;
+use crate::primitives::{
+    CappedCone, CappedCylinder, Capsule, Cuboid, Ellipsoid, Octahedron, Plane, RoundedBox, Sphere,
+};
+
+fn f64s(v: Vec3) -> Vec3d {
+    v.cast::<f64>()
+}
+
+/// The quadric: `|p - center| <= radius`.
+pub(crate) fn sphere(s: &Sphere, o: Vec3d, d: Vec3d) -> Span {
+    Span::ball(o, d, f64s(s.center), s.radius as f64)
+}
+
+/// The unit sphere after scaling each axis by the radii: `|(p - center) / radii| <= 1`.
+pub(crate) fn ellipsoid(e: &Ellipsoid, o: Vec3d, d: Vec3d) -> Span {
+    let r = f64s(e.radii);
+    Span::ball((o - f64s(e.center)).component_div(&r), d.component_div(&r), Vec3d::zeros(), 1.0)
+}
+
+fn axis_box(o: Vec3d, d: Vec3d, center: Vec3d, half: Vec3d) -> Span {
+    (0..3).fold(Span::ALL, |s, a| s.and(Span::slab(o[a], d[a], center[a] - half[a], center[a] + half[a])))
+}
+
+/// Three slabs.
+pub(crate) fn cuboid(b: &Cuboid, o: Vec3d, d: Vec3d) -> Span {
+    axis_box(o, d, f64s(b.center), f64s(b.half_extents))
+}
+
+/// Four slabs: `|x| + |y| + |z| <= size` is `|n . p| <= size` for the normals `(1, ±1, ±1)` of its faces.
+pub(crate) fn octahedron(oct: &Octahedron, o: Vec3d, d: Vec3d) -> Span {
+    let o = o - f64s(oct.center);
+    let size = oct.size as f64;
+    let normals =
+        [Vec3d::new(1.0, 1.0, 1.0), Vec3d::new(1.0, 1.0, -1.0), Vec3d::new(1.0, -1.0, 1.0), Vec3d::new(-1.0, 1.0, 1.0)];
+    normals.iter().fold(Span::ALL, |s, n| s.and(Span::slab(n.dot(&o), n.dot(&d), -size, size)))
+}
+
+/// A half-space: `n . p <= offset`.
+pub(crate) fn plane(p: &Plane, o: Vec3d, d: Vec3d) -> Span {
+    let n = f64s(p.normal);
+    Span::slab(n.dot(&o), n.dot(&d), f64::NEG_INFINITY, p.offset as f64)
+}
+
+/// An infinite cylinder around the z axis and the slab of its caps.
+pub(crate) fn cylinder(c: &CappedCylinder, o: Vec3d, d: Vec3d) -> Span {
+    let o = o - f64s(c.center);
+    let h = c.half_height as f64;
+    Span::tube(o, d, Vec3d::zeros(), Vec3d::z(), c.radius as f64).and(Span::slab(o.z, d.z, -h, h))
+}
+
+/// The solid cone `|p_xy| <= m + k z` (one nappe, the sheet where `m + k z >= 0`) through the two rims, and the
+/// slab of its caps.
+pub(crate) fn cone(c: &CappedCone, o: Vec3d, d: Vec3d) -> Span {
+    let o = o - f64s(c.center);
+    let (h, r1, r2) = (c.half_height as f64, c.bottom_radius as f64, c.top_radius as f64);
+    let (m, k) = (0.5 * (r1 + r2), (r2 - r1) / (2.0 * h));
+    let rim = m + k * o.z;
+    let (a, b, cc) = (
+        d.x * d.x + d.y * d.y - k * k * d.z * d.z,
+        o.x * d.x + o.y * d.y - k * d.z * rim,
+        o.x * o.x + o.y * o.y - rim * rim,
+    );
+    Span::quadric(a, b, cc, |t| rim + k * d.z * t >= 0.0).and(Span::slab(o.z, d.z, -h, h))
+}
+
+/// The points within `radius` of the segment `a b`: the balls at its ends and the tube between them.
+fn capsule_span(o: Vec3d, d: Vec3d, a: Vec3d, b: Vec3d, radius: f64) -> Span {
+    let ends = Span::ball(o, d, a, radius).hull(Span::ball(o, d, b, radius));
+    let length = (b - a).norm();
+    if length == 0.0 {
+        return ends;
+    }
+    let axis = (b - a) / length;
+    let tube = Span::tube(o, d, a, axis, radius).and(Span::slab(axis.dot(&(o - a)), axis.dot(&d), 0.0, length));
+    ends.hull(tube)
+}
+
+/// The balls at its ends and the tube between them.
+pub(crate) fn capsule(c: &Capsule, o: Vec3d, d: Vec3d) -> Span {
+    capsule_span(o, d, f64s(c.a), f64s(c.b), c.radius as f64)
+}
+
+/// The inner box grown by the radius: a point within `radius` of the inner box is within it of a face (one of
+/// three boxes, each the inner box grown along one axis) or of an edge (one of twelve capsules, whose end balls
+/// hold the corners).
+pub(crate) fn rounded_box(r: &RoundedBox, o: Vec3d, d: Vec3d) -> Span {
+    let (center, radius) = (f64s(r.center), r.radius as f64);
+    let inner = f64s(r.half_extents).add_scalar(-radius);
+    let mut span = Span::EMPTY;
+    for a in 0..3 {
+        let mut grown = inner;
+        grown[a] += radius;
+        span = span.hull(axis_box(o, d, center, grown));
+        let (j, k) = ((a + 1) % 3, (a + 2) % 3);
+        for (sj, sk) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
+            let mut end = center;
+            end[j] += sj * inner[j];
+            end[k] += sk * inner[k];
+            let (mut start, mut stop) = (end, end);
+            start[a] -= inner[a];
+            stop[a] += inner[a];
+            span = span.hull(capsule_span(o, d, start, stop, radius));
+        }
+    }
+    span
+}
