@@ -10,7 +10,11 @@ renderer:
   chunk_size: 8192
   near: 0.0
   far: 5.0
-  max_iters: 64
+  # SPEC's course configs trace 64 steps; rays that converge stop early, so a larger cap costs only the few that
+  # creep along a silhouette or between shapes, and 512 is on the accuracy-against-time fronts of `nsr front
+  # trace` (docs/studies.md) where 64 is not: as fast to within 5%, with 100-5000x less depth error.
+  max_iters: 512
+  eps: 1.0e-5
 
 output:
   name: box

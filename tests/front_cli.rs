@@ -47,12 +47,13 @@ fn trace_front_of_the_pyramid_with_and_without_the_bvh() {
     let dir = root.path().join("trace");
     let args = ["front", "trace", "--config-name", "composed", "--size", "32", "32", "--iters", "8,64"];
     ok(&[&args[..], &["--eps", "1e-3,1e-5", "--repeats", "1", "--out", s(&dir)]].concat());
-    // 2 iterations x 2 eps x BVH on/off; the default (64, 1e-5, BVH on) is among them.
-    let settings = check_front(&dir, 8);
+    // 2 iterations x 2 eps x BVH on/off, and the default (512, 1e-5, BVH on).
+    let settings = check_front(&dir, 9);
     let default = settings.iter().find(|v| v["default"] == true).unwrap();
-    assert_eq!((&default["params"]["max_iters"], &default["params"]["bvh"]), (&"64".into(), &"on".into()));
-    // The BVH changes the time, not the hits: the same errors with it and without.
-    for on in settings.iter().filter(|v| v["params"]["bvh"] == "on") {
+    assert_eq!((&default["params"]["max_iters"], &default["params"]["bvh"]), (&"512".into(), &"on".into()));
+    // The BVH changes the time, not the hits: the same errors with it and without (the default, outside the
+    // sweep, runs with it only).
+    for on in settings.iter().filter(|v| v["params"]["bvh"] == "on" && v["default"] == false) {
         let same = |v: &&serde_json::Value| {
             v["params"]["bvh"] == "off"
                 && v["params"]["max_iters"] == on["params"]["max_iters"]
@@ -61,7 +62,7 @@ fn trace_front_of_the_pyramid_with_and_without_the_bvh() {
         let off = settings.iter().find(same).unwrap();
         assert_eq!(on["metrics"], off["metrics"], "{on} against {off}");
     }
-    // At 64 iterations and eps 1e-5 a hit is within 1e-4 of the closed form (verify's closed_form tolerance).
+    // At eps 1e-5 a hit is within 1e-4 of the closed form (verify's closed_form tolerance).
     assert!(default["metrics"]["hit_max"].as_f64().unwrap() < 1e-4, "{default}");
 }
 
@@ -70,13 +71,13 @@ fn trace_front_of_a_scene_of_every_primitive_kind() {
     // composed_large: 1000 shapes of all nine kinds (capsules, cones, octahedra, rounded boxes, ...).
     let root = tempfile::tempdir().unwrap();
     let dir = root.path().join("trace");
-    let args = ["front", "trace", "--config-name", "composed_large", "--size", "32", "32", "--iters", "256"];
+    let args = ["front", "trace", "--config-name", "composed_large", "--size", "32", "32", "--iters", "64,512"];
     ok(&[&args[..], &["--eps", "1e-5", "--repeats", "1", "--out", s(&dir)]].concat());
-    // 256 iterations with the BVH on and off, and the default (64, 1e-5, BVH on).
-    let settings = check_front(&dir, 3);
+    // 64 and 512 iterations (the default) with the BVH on and off.
+    let settings = check_front(&dir, 4);
     // Given iterations enough, the tracer and the closed form agree on every pixel's hit or miss, and the hits
     // are within verify's closed_form tolerance (1e-4).
-    for converged in settings.iter().filter(|v| v["params"]["max_iters"] == "256") {
+    for converged in settings.iter().filter(|v| v["params"]["max_iters"] == "512") {
         assert_eq!(converged["metrics"]["wrong"], 0.0, "{converged}");
         assert!(converged["metrics"]["hit_max"].as_f64().unwrap() < 1e-4, "{converged}");
     }

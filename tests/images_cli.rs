@@ -188,10 +188,11 @@ fn check_dataset(data: &Path) {
                     assert!(d < 1e-6, "{split} view {}: ray ({i}, {j}) off by {d}", view.file_index());
                 }
             }
-            // Alpha is the tracer's hit mask of the torus from that camera (the config's tracer; `far` only needs
-            // to reach past the torus), colour black where it is 0 and elsewhere the config's rainbow lit by the
+            // Alpha is the tracer's hit mask of the torus from that camera (the config's tracer, 512 iterations;
+            // `far` only needs to reach past the torus), colour black where it is 0 and elsewhere the config's rainbow lit by the
             // fixed key light, so the same point shades alike from every view.
-            let frame = trace(&torus, &traced, &TraceSettings { far: 6.0, ..TraceSettings::default() });
+            let settings = TraceSettings { far: 6.0, max_iters: 512, ..TraceSettings::default() };
+            let frame = trace(&torus, &traced, &settings);
             let (light, albedo) = (Shading::default_lambert(), rainbow(Vec3::zeros()));
             let mut hits = 0;
             for (k, p) in png.pixels().enumerate() {
