@@ -33,6 +33,10 @@ fn primitives() -> Vec<Primitive> {
         Torus::new(c, 0.7, 0.2).into(),
         CappedCylinder::new(c, 0.5, 0.7).into(),
         Capsule::new(Vec3::new(-0.3, 0.2, -0.5), Vec3::new(0.4, -0.1, 0.6), 0.3).into(),
+        // A capsule whose ends coincide: a ball.
+        Capsule::new(c, c, 0.5).into(),
+        // A spindle torus (minor > major), whose tube sweeps through the axis.
+        Torus::new(c, 0.3, 0.5).into(),
         // A cone to a point, a frustum and one widening upwards.
         CappedCone::new(c, 0.7, 0.6, 0.0).into(),
         CappedCone::new(c, 0.7, 0.6, 0.25).into(),
@@ -79,7 +83,10 @@ fn check(name: &str, sdf: &dyn Sdf, hits: &ExactHits, aim: &Aabb, seed: u64) -> 
         }
     }
     let mut inside = 0;
-    while inside < 100 {
+    for _ in 0..100_000 {
+        if inside == 100 {
+            break;
+        }
         let p = point_in(&mut rng, aim);
         if sdf.distance(p) < -1e-3 {
             inside += 1;
@@ -87,6 +94,7 @@ fn check(name: &str, sdf: &dyn Sdf, hits: &ExactHits, aim: &Aabb, seed: u64) -> 
             assert_eq!(hits.first_hit(p.cast(), d, far), None, "{name}: a ray from inside at {p:?}");
         }
     }
+    assert_eq!(inside, 100, "{name}: too few points of the aim box inside");
     hit
 }
 
@@ -139,4 +147,45 @@ fn rays_into_a_plane_and_along_a_cone_axis() {
     let diag = Vec3d::repeat(1.0).normalize();
     let t = oct.first_hit(diag * 3.0, -diag, 10.0).unwrap();
     assert!((t - (3.0 - 1.0 / 3f64.sqrt())).abs() < 1e-12, "{t}");
+}
+
+#[test]
+fn steep_rays_through_a_cones_apex_hit() {
+    // Near the apex (real, or a frustum's virtual one beyond its top cap) a steep ray's two roots merge; every ray
+    // here passes through the solid, so it must hit, on the surface, with nothing inside before.
+    let c = Vec3::new(0.1, -0.2, 0.15);
+    for (cone, apex) in [(CappedCone::new(c, 0.7, 0.6, 0.0), 0.7), (CappedCone::new(c, 0.7, 0.6, 0.25), 1.7)] {
+        let hits = ExactHits::primitive(&cone.into());
+        let mut rng = rng(11);
+        for k in 0..2000 {
+            // Aimed at a point on the axis at most 1e-6 below the apex, from a direction within 0.15 of the axis'
+            // slope (the sides' are 0.43 and 0.25), so it goes on inside the pointed cone, and through the
+            // frustum's top cap.
+            let below = if k % 2 == 0 { 0.0 } else { 1e-6 * rng.random::<f64>() };
+            let target = c.cast::<f64>() + Vec3d::new(0.0, 0.0, apex - below);
+            let tilt = Vec3d::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5, 0.0) * 0.2;
+            let d = (-Vec3d::z() + tilt).normalize();
+            let o = target - d * 2.0;
+            let t = hits.first_hit(o, d, 10.0).unwrap_or_else(|| panic!("ray {k} through the apex region misses"));
+            let v = at(&cone, o, d, t);
+            assert!(v.abs() < ROUNDING, "ray {k}: distance {v} at its hit {t}");
+            let before = (0..STEPS).map(|j| at(&cone, o, d, t * j as f64 / STEPS as f64)).fold(f32::MAX, f32::min);
+            assert!(before > -ROUNDING, "ray {k}: inside ({before}) before its hit at {t}");
+        }
+    }
+}
+
+#[test]
+fn nan_rays_and_box_hit() {
+    use nsr_sdf::ray::box_hit;
+    let (center, half) = (Vec3d::new(0.0, 0.0, 1.0), Vec3d::new(0.5, 1.0, 0.25));
+    assert!((box_hit(Vec3d::new(-3.0, 0.2, 1.1), Vec3d::x(), center, half).unwrap() - 2.5).abs() < 1e-12);
+    // A box flat in z (half extent 0) is still a set of slabs; NaN rays hit nothing.
+    assert!(box_hit(Vec3d::new(0.0, 0.0, 3.0), -Vec3d::z(), center, Vec3d::new(0.5, 0.5, 0.0)).is_some());
+    assert_eq!(box_hit(Vec3d::new(0.0, 0.0, 3.0), Vec3d::new(f64::NAN, 0.0, -1.0), center, half), None);
+    for primitive in primitives() {
+        let hits = ExactHits::primitive(&primitive);
+        assert_eq!(hits.first_hit(Vec3d::new(0.0, 0.0, 3.0), Vec3d::new(f64::NAN, 0.0, -1.0), 10.0), None);
+        assert_eq!(hits.first_hit(Vec3d::repeat(f64::NAN), -Vec3d::z(), 10.0), None);
+    }
 }

@@ -29,10 +29,9 @@ mod solids;
 mod span;
 mod torus;
 
-pub use torus::{TORUS_STEP, torus_hit, torus_quartic};
+pub use torus::{TORUS_STEP, torus_hit, torus_inside, torus_quartic};
 
 use crate::Vec3;
-use crate::primitives::Cuboid;
 use crate::scene::{Primitive, Scene, Shape};
 use nalgebra::Matrix3;
 use span::Span;
@@ -50,12 +49,12 @@ pub fn sphere_hit(o: Vec3d, d: Vec3d, center: Vec3d, radius: f64) -> Option<f64>
 /// does at `t >= 0`: the latest entry into the three slabs, when it comes before the earliest exit (a ray
 /// starting inside has none; a direction parallel to a slab keeps the ray in it or misses).
 pub fn box_hit(o: Vec3d, d: Vec3d, center: Vec3d, half: Vec3d) -> Option<f64> {
-    Entry::of(solids::cuboid(&Cuboid::new(center.cast(), half.cast()), o, d), f64::INFINITY).hit()
+    Entry::of(solids::axis_box(o, d, center, half), f64::INFINITY).hit()
 }
 
 /// Where a ray meets one solid.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Entry {
+pub(crate) enum Entry {
     /// It starts inside.
     Inside,
     /// It enters at this distance.
@@ -112,19 +111,17 @@ impl Placed {
     /// `1 / scale` of the world's.
     fn entry(&self, o: Vec3d, d: Vec3d, far: f64) -> Entry {
         let (o, d) = (self.to_local * (o - self.translation) / self.scale, self.to_local * d);
-        let w = o - self.reach.0;
-        let along = w.dot(&d);
-        if w.norm_squared() - along * along > self.reach.1 * self.reach.1 {
+        // The line's distance from the ball's centre, |w x d| for the unit d (no cancellation for far origins).
+        if (o - self.reach.0).cross(&d).norm_squared() > self.reach.1 * self.reach.1 {
             return Entry::Miss;
         }
         let far = far / self.scale;
         let span = match &self.primitive {
             Primitive::Torus(t) => {
-                let (o, major, minor) = (o - f64s(t.center), t.major as f64, t.minor as f64);
-                if torus_quartic(o, major, minor) <= 0.0 {
-                    return Entry::Inside;
-                }
-                return torus_hit(o, d, major, minor, far).map_or(Entry::Miss, |t| Entry::At(t * self.scale));
+                return match torus::entry(t, o, d, far) {
+                    Entry::At(t) => Entry::At(t * self.scale),
+                    other => other,
+                };
             }
             Primitive::Sphere(s) => solids::sphere(s, o, d),
             Primitive::Ellipsoid(e) => solids::ellipsoid(e, o, d),
@@ -143,7 +140,8 @@ impl Placed {
     }
 }
 
-fn f64s(v: Vec3) -> Vec3d {
+/// A single-precision vector in f64.
+pub(crate) fn f64s(v: Vec3) -> Vec3d {
     v.cast::<f64>()
 }
 
@@ -188,7 +186,7 @@ impl ExactHits {
 mod tests {
     use super::*;
     use crate::Sdf;
-    use crate::primitives::{Sphere, Torus};
+    use crate::primitives::{Cuboid, Sphere, Torus};
     use nalgebra::UnitQuaternion;
 
     /// A hit lies on the surface: the exact field there is zero to f32 rounding of |p| ~ 3 (1e-6).

@@ -1,16 +1,11 @@
 //! The span of a line `(o, d)` in each convex primitive, in the primitive's frame and in f64: every primitive but
 //! the torus is convex, so its boundary is crossed at most twice and slabs and quadrics find the crossings exactly.
 
-use super::Vec3d;
-use super::span::Span;
-use crate::Vec3;
+use super::span::{Span, roots};
+use super::{Vec3d, f64s};
 use crate::primitives::{
     CappedCone, CappedCylinder, Capsule, Cuboid, Ellipsoid, Octahedron, Plane, RoundedBox, Sphere,
 };
-
-fn f64s(v: Vec3) -> Vec3d {
-    v.cast::<f64>()
-}
 
 /// The quadric: `|p - center| <= radius`.
 pub(crate) fn sphere(s: &Sphere, o: Vec3d, d: Vec3d) -> Span {
@@ -23,7 +18,7 @@ pub(crate) fn ellipsoid(e: &Ellipsoid, o: Vec3d, d: Vec3d) -> Span {
     Span::ball((o - f64s(e.center)).component_div(&r), d.component_div(&r), Vec3d::zeros(), 1.0)
 }
 
-fn axis_box(o: Vec3d, d: Vec3d, center: Vec3d, half: Vec3d) -> Span {
+pub(crate) fn axis_box(o: Vec3d, d: Vec3d, center: Vec3d, half: Vec3d) -> Span {
     (0..3).fold(Span::ALL, |s, a| s.and(Span::slab(o[a], d[a], center[a] - half[a], center[a] + half[a])))
 }
 
@@ -54,19 +49,36 @@ pub(crate) fn cylinder(c: &CappedCylinder, o: Vec3d, d: Vec3d) -> Span {
     Span::tube(o, d, Vec3d::zeros(), Vec3d::z(), c.radius as f64).and(Span::slab(o.z, d.z, -h, h))
 }
 
-/// The solid cone `|p_xy| <= m + k z` (one nappe, the sheet where `m + k z >= 0`) through the two rims, and the
-/// slab of its caps.
+/// The solid cone `|p_xy| <= m + k z` through the two rims, and the slab of its caps. Along the line the solid is
+/// where `q(t) = |p_xy|^2 - (m + k z)^2 <= 0` and the rim `m + k z` is not negative (this nappe, not its mirror
+/// image through the apex), the second a half-line that ends where the line crosses the apex's plane. A line
+/// steeper than the side (`a < 0`) has `q <= 0` at both ends, one in each nappe, so it is inside from its crossing
+/// of this nappe on, towards where the rim grows; near the apex its two roots merge and rounding can make the
+/// discriminant slightly negative, which is a double root there. A shallower line is inside between its roots.
 pub(crate) fn cone(c: &CappedCone, o: Vec3d, d: Vec3d) -> Span {
     let o = o - f64s(c.center);
     let (h, r1, r2) = (c.half_height as f64, c.bottom_radius as f64, c.top_radius as f64);
     let (m, k) = (0.5 * (r1 + r2), (r2 - r1) / (2.0 * h));
-    let rim = m + k * o.z;
-    let (a, b, cc) = (
-        d.x * d.x + d.y * d.y - k * k * d.z * d.z,
-        o.x * d.x + o.y * d.y - k * d.z * rim,
-        o.x * o.x + o.y * o.y - rim * rim,
-    );
-    Span::quadric(a, b, cc, |t| rim + k * d.z * t >= 0.0).and(Span::slab(o.z, d.z, -h, h))
+    let (rim, grows) = (m + k * o.z, k * d.z);
+    let a = d.x * d.x + d.y * d.y - grows * grows;
+    let b = o.x * d.x + o.y * d.y - grows * rim;
+    let cc = o.x * o.x + o.y * o.y - rim * rim;
+    let rim_positive = if grows > 0.0 {
+        Span { enter: -rim / grows, exit: f64::INFINITY }
+    } else if grows < 0.0 {
+        Span { enter: f64::NEG_INFINITY, exit: -rim / grows }
+    } else if rim >= 0.0 {
+        Span::ALL
+    } else {
+        Span::EMPTY
+    };
+    let nappe = if a < 0.0 {
+        let (lo, hi) = roots(a, b, cc, (b * b - a * cc).max(0.0)).unwrap_or((f64::NAN, f64::NAN));
+        if grows > 0.0 { Span { enter: hi, exit: f64::INFINITY } } else { Span { enter: f64::NEG_INFINITY, exit: lo } }
+    } else {
+        Span::quadric(a, b, cc)
+    };
+    nappe.and(rim_positive).and(Span::slab(o.z, d.z, -h, h))
 }
 
 /// The points within `radius` of the segment `a b`: the balls at its ends and the tube between them.

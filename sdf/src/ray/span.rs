@@ -23,8 +23,11 @@ impl Span {
         self.enter > self.exit || self.enter.is_nan() || self.exit.is_nan()
     }
 
-    /// The part in both solids.
+    /// The part in both solids (none when either is empty or NaN, which `f64::max` alone would drop).
     pub fn and(self, other: Span) -> Span {
+        if self.is_empty() || other.is_empty() {
+            return Span::EMPTY;
+        }
         Span { enter: self.enter.max(other.enter), exit: self.exit.min(other.exit) }
     }
 
@@ -47,58 +50,32 @@ impl Span {
         Span { enter: t0.min(t1), exit: t0.max(t1) }
     }
 
-    /// Where a convex solid bounded by a quadric holds the line: its boundary points are the roots of
-    /// `q(t) = a t^2 + 2 b t + c` at which `sheet` holds (the sheet that bounds the solid, e.g. one nappe of a
-    /// cone; always true for a sphere), and the solid is where `q <= 0` on that sheet's side.
-    ///
-    /// The boundary points cut the line into stretches that are each all inside or all outside; the span joins
-    /// those inside (a bounded span, a half-line along a cone, a point where the line touches). With no boundary
-    /// point the line is inside everywhere or nowhere.
-    pub fn quadric(a: f64, b: f64, c: f64, sheet: impl Fn(f64) -> bool) -> Span {
-        let q = |t: f64| (a * t + 2.0 * b) * t + c;
-        let mut roots = [f64::NAN; 2];
+    /// Where `q(t) = a t^2 + 2 b t + c <= 0` for `a >= 0` (a ball's or a tube's quadric): between the roots, or,
+    /// with `a = 0`, on one side of the root of `2 b t + c` (everywhere or nowhere if that is constant too).
+    pub fn quadric(a: f64, b: f64, c: f64) -> Span {
+        debug_assert!(a >= 0.0 || a.is_nan(), "quadric: a = {a} < 0 is no solid's span");
         if a == 0.0 {
-            if b != 0.0 {
-                roots[0] = -c / (2.0 * b);
-            }
-        } else {
-            let disc = b * b - a * c;
-            if disc >= 0.0 {
-                // The root formula without cancellation: h has the sign of -b, so neither root subtracts.
-                let h = -(b + disc.sqrt().copysign(b));
-                roots = if h == 0.0 { [0.0, 0.0] } else { [h / a, c / h] };
-            }
+            let root = -c / (2.0 * b);
+            return if b < 0.0 {
+                Span { enter: root, exit: f64::INFINITY }
+            } else if b > 0.0 {
+                Span { enter: f64::NEG_INFINITY, exit: root }
+            } else if c <= 0.0 {
+                Span::ALL
+            } else {
+                Span::EMPTY
+            };
         }
-        roots.sort_by(f64::total_cmp);
-        let inside = |t: f64| sheet(t) && q(t) <= 0.0;
-        let (mut ends, mut n) = ([f64::NAN; 2], 0);
-        for t in roots.into_iter().filter(|t| t.is_finite() && sheet(*t)) {
-            ends[n] = t;
-            n += 1;
+        match roots(a, b, c, b * b - a * c) {
+            Some((lo, hi)) => Span { enter: lo, exit: hi },
+            None => Span::EMPTY,
         }
-        if n == 0 {
-            return if inside(0.0) { Span::ALL } else { Span::EMPTY };
-        }
-        let (first, last) = (ends[0], ends[n - 1]);
-        // The line is inside or outside all along each stretch between boundary points, so one probe each tells.
-        let mut span = Span::EMPTY;
-        if inside(first - first.abs().max(1.0)) {
-            span = span.hull(Span { enter: f64::NEG_INFINITY, exit: first });
-        }
-        if first < last && inside(0.5 * (first + last)) {
-            span = span.hull(Span { enter: first, exit: last });
-        }
-        if inside(last + last.abs().max(1.0)) {
-            span = span.hull(Span { enter: last, exit: f64::INFINITY });
-        }
-        // No stretch inside: the line touches the solid at a point.
-        if span.is_empty() { Span { enter: first, exit: first } } else { span }
     }
 
     /// Where `|w + t d - center| <= radius`, for the line `(w, d)`.
     pub fn ball(w: Vec3d, d: Vec3d, center: Vec3d, radius: f64) -> Span {
         let w = w - center;
-        Span::quadric(d.dot(&d), w.dot(&d), w.dot(&w) - radius * radius, |_| true)
+        Span::quadric(d.dot(&d), w.dot(&d), w.dot(&w) - radius * radius)
     }
 
     /// Where the line `(w, d)` is within `radius` of the axis through `point` along the unit `axis`: an
@@ -106,8 +83,19 @@ impl Span {
     pub fn tube(w: Vec3d, d: Vec3d, point: Vec3d, axis: Vec3d, radius: f64) -> Span {
         let w = w - point;
         let (w, d) = (w - axis * w.dot(&axis), d - axis * d.dot(&axis));
-        Span::quadric(d.dot(&d), w.dot(&d), w.dot(&w) - radius * radius, |_| true)
+        Span::quadric(d.dot(&d), w.dot(&d), w.dot(&w) - radius * radius)
     }
+}
+
+/// The roots `lo <= hi` of `a t^2 + 2 b t + c` (`a != 0`) given its discriminant `disc = b^2 - a c`, none when it
+/// is negative; computed without cancellation (`h` has the sign of `-b`, so neither root subtracts).
+pub(crate) fn roots(a: f64, b: f64, c: f64, disc: f64) -> Option<(f64, f64)> {
+    if disc < 0.0 || disc.is_nan() {
+        return None;
+    }
+    let h = -(b + disc.sqrt().copysign(b));
+    let (r0, r1) = if h == 0.0 { (0.0, 0.0) } else { (h / a, c / h) };
+    Some((r0.min(r1), r0.max(r1)))
 }
 
 #[cfg(test)]
@@ -140,22 +128,24 @@ mod tests {
     #[test]
     fn quadric_spans_of_two_one_and_no_roots() {
         // t^2 - 4 t + 3 = (t - 1)(t - 3): inside between the roots.
-        assert_eq!(Span::quadric(1.0, -2.0, 3.0, |_| true), span(1.0, 3.0));
+        assert_eq!(Span::quadric(1.0, -2.0, 3.0), span(1.0, 3.0));
         // Tangent: (t - 2)^2.
-        assert_eq!(Span::quadric(1.0, -2.0, 4.0, |_| true), span(2.0, 2.0));
+        assert_eq!(Span::quadric(1.0, -2.0, 4.0), span(2.0, 2.0));
         // No real root, outside; a line along a cylinder's axis: a = b = 0, inside everywhere or nowhere.
-        assert!(Span::quadric(1.0, 0.0, 1.0, |_| true).is_empty());
-        assert_eq!(Span::quadric(0.0, 0.0, -1.0, |_| true), Span::ALL);
-        assert!(Span::quadric(0.0, 0.0, 1.0, |_| true).is_empty());
-        // The solid cone |x| <= z along x = 1 - t, z = 2 - t: q = (1 - t)^2 - (2 - t)^2 = 2 t - 3 has one root,
-        // at 1.5, where q rises, so the line is inside before it.
-        assert_eq!(Span::quadric(0.0, 1.0, -3.0, |t| 2.0 - t >= 0.0), span(f64::NEG_INFINITY, 1.5));
-        // A root on the other nappe bounds nothing: the line x = t, z = 0.5 t - 1 has roots at t = -2 and
-        // t = 2/3 with z < 0 at both, so it never meets the upper cone.
-        let (a, b, c) = (1.0 - 0.25, 0.5, -1.0);
-        assert!(Span::quadric(a, b, c, |t| 0.5 * t - 1.0 >= 0.0).is_empty());
+        assert!(Span::quadric(1.0, 0.0, 1.0).is_empty());
+        assert_eq!(Span::quadric(0.0, 0.0, -1.0), Span::ALL);
+        assert!(Span::quadric(0.0, 0.0, 1.0).is_empty());
+        // Linear (a line parallel to a cone's side): 2 t - 3 <= 0 before 1.5, -2 t + 3 <= 0 after it.
+        assert_eq!(Span::quadric(0.0, 1.0, -3.0), span(f64::NEG_INFINITY, 1.5));
+        assert_eq!(Span::quadric(0.0, -1.0, 3.0), span(1.5, f64::INFINITY));
         // Large, nearly cancelling coefficients still give accurate roots: (t - 1e-8)(t - 1e8).
-        let s = Span::quadric(1.0, -0.5 * (1e8 + 1e-8), 1.0, |_| true);
+        let s = Span::quadric(1.0, -0.5 * (1e8 + 1e-8), 1.0);
         assert!((s.enter - 1e-8).abs() < 1e-22 && (s.exit - 1e8).abs() < 1e-6, "{s:?}");
+    }
+
+    #[test]
+    fn a_nan_span_overlaps_nothing() {
+        let nan = Span::slab(f64::NAN, 1.0, -1.0, 1.0);
+        assert!(nan.is_empty() && Span::ALL.and(nan).is_empty() && nan.and(Span::ALL).is_empty());
     }
 }
