@@ -116,24 +116,20 @@ impl Placed {
             return Entry::Miss;
         }
         let far = far / self.scale;
-        let span = match &self.primitive {
-            Primitive::Torus(t) => {
-                return match torus::entry(t, o, d, far) {
-                    Entry::At(t) => Entry::At(t * self.scale),
-                    other => other,
-                };
-            }
-            Primitive::Sphere(s) => solids::sphere(s, o, d),
-            Primitive::Ellipsoid(e) => solids::ellipsoid(e, o, d),
-            Primitive::Cuboid(b) => solids::cuboid(b, o, d),
-            Primitive::RoundedBox(r) => solids::rounded_box(r, o, d),
-            Primitive::Octahedron(oct) => solids::octahedron(oct, o, d),
-            Primitive::CappedCylinder(c) => solids::cylinder(c, o, d),
-            Primitive::CappedCone(c) => solids::cone(c, o, d),
-            Primitive::Capsule(c) => solids::capsule(c, o, d),
-            Primitive::Plane(p) => solids::plane(p, o, d),
+        let convex = |span| Entry::of(span, far);
+        let entry = match &self.primitive {
+            Primitive::Torus(t) => torus::entry(t, o, d, far),
+            Primitive::Sphere(s) => convex(solids::sphere(s, o, d)),
+            Primitive::Ellipsoid(e) => convex(solids::ellipsoid(e, o, d)),
+            Primitive::Cuboid(b) => convex(solids::cuboid(b, o, d)),
+            Primitive::RoundedBox(r) => convex(solids::rounded_box(r, o, d)),
+            Primitive::Octahedron(oct) => convex(solids::octahedron(oct, o, d)),
+            Primitive::CappedCylinder(c) => convex(solids::cylinder(c, o, d)),
+            Primitive::CappedCone(c) => convex(solids::cone(c, o, d)),
+            Primitive::Capsule(c) => convex(solids::capsule(c, o, d)),
+            Primitive::Plane(p) => convex(solids::plane(p, o, d)),
         };
-        match Entry::of(span, far) {
+        match entry {
             Entry::At(t) => Entry::At(t * self.scale),
             other => other,
         }

@@ -81,43 +81,45 @@ pub(crate) fn cone(c: &CappedCone, o: Vec3d, d: Vec3d) -> Span {
     nappe.and(rim_positive).and(Span::slab(o.z, d.z, -h, h))
 }
 
-/// The points within `radius` of the segment `a b`: the balls at its ends and the tube between them.
-fn capsule_span(o: Vec3d, d: Vec3d, a: Vec3d, b: Vec3d, radius: f64) -> Span {
-    let ends = Span::ball(o, d, a, radius).hull(Span::ball(o, d, b, radius));
+/// The points within `radius` of the segment `a b` whose nearest point is inside it: the tube around the
+/// segment, cut by the slab between its ends (none for a segment of no length).
+fn segment_tube(o: Vec3d, d: Vec3d, a: Vec3d, b: Vec3d, radius: f64) -> Span {
     let length = (b - a).norm();
     if length == 0.0 {
-        return ends;
+        return Span::EMPTY;
     }
     let axis = (b - a) / length;
-    let tube = Span::tube(o, d, a, axis, radius).and(Span::slab(axis.dot(&(o - a)), axis.dot(&d), 0.0, length));
-    ends.hull(tube)
+    Span::tube(o, d, a, axis, radius).and(Span::slab(axis.dot(&(o - a)), axis.dot(&d), 0.0, length))
 }
 
 /// The balls at its ends and the tube between them.
 pub(crate) fn capsule(c: &Capsule, o: Vec3d, d: Vec3d) -> Span {
-    capsule_span(o, d, f64s(c.a), f64s(c.b), c.radius as f64)
+    let (a, b, radius) = (f64s(c.a), f64s(c.b), c.radius as f64);
+    Span::ball(o, d, a, radius).hull(Span::ball(o, d, b, radius)).hull(segment_tube(o, d, a, b, radius))
 }
 
 /// The inner box grown by the radius: a point within `radius` of the inner box is within it of a face (one of
-/// three boxes, each the inner box grown along one axis) or of an edge (one of twelve capsules, whose end balls
-/// hold the corners).
+/// three boxes, each the inner box grown along one axis), of an edge (one of twelve tubes) or of a corner (one of
+/// eight balls).
 pub(crate) fn rounded_box(r: &RoundedBox, o: Vec3d, d: Vec3d) -> Span {
     let (center, radius) = (f64s(r.center), r.radius as f64);
     let inner = f64s(r.half_extents).add_scalar(-radius);
+    let corner = |s: [f64; 3]| center + Vec3d::new(s[0] * inner.x, s[1] * inner.y, s[2] * inner.z);
     let mut span = Span::EMPTY;
+    for k in 0..8 {
+        let signs = [k & 1, (k >> 1) & 1, (k >> 2) & 1].map(|bit| if bit == 1 { 1.0 } else { -1.0 });
+        span = span.hull(Span::ball(o, d, corner(signs), radius));
+    }
     for a in 0..3 {
         let mut grown = inner;
         grown[a] += radius;
         span = span.hull(axis_box(o, d, center, grown));
         let (j, k) = ((a + 1) % 3, (a + 2) % 3);
         for (sj, sk) in [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
-            let mut end = center;
-            end[j] += sj * inner[j];
-            end[k] += sk * inner[k];
-            let (mut start, mut stop) = (end, end);
-            start[a] -= inner[a];
-            stop[a] += inner[a];
-            span = span.hull(capsule_span(o, d, start, stop, radius));
+            let (mut start, mut stop) = ([0.0; 3], [0.0; 3]);
+            (start[j], start[k], stop[j], stop[k]) = (sj, sk, sj, sk);
+            (start[a], stop[a]) = (-1.0, 1.0);
+            span = span.hull(segment_tube(o, d, corner(start), corner(stop), radius));
         }
     }
     span
