@@ -17,6 +17,11 @@ use rand_pcg::Pcg64;
 /// Networks pretrained to the unit sphere; with `hash_grid` the trunk reads a 6-level grid (dense, then hashed)
 /// before its harmonic encoding, as `volsdf_fast`'s does.
 fn sphere_network(hash_grid: bool) -> RadianceNetwork {
+    sphere_network_seeing(hash_grid, None)
+}
+
+/// [`sphere_network`] whose colour head also sees the view direction's encoding (`direction_freqs`).
+fn sphere_network_seeing(hash_grid: bool, direction_freqs: Option<usize>) -> RadianceNetwork {
     let grid = HashGrid {
         levels: 6,
         features: 2,
@@ -33,6 +38,7 @@ fn sphere_network(hash_grid: bool) -> RadianceNetwork {
         feature_width: 16,
         colour_layers: 1,
         colour_width: 16,
+        direction_freqs,
         ..RadianceConfig::spec_volsdf()
     };
     let mut rng = Pcg64::seed_from_u64(7);
@@ -75,15 +81,33 @@ fn renders_its_sphere(net: &RadianceNetwork) {
 
 #[test]
 fn the_frozen_field_equals_the_tape_field() {
-    for hash_grid in [false, true] {
-        frozen_equals_tape(&sphere_network(hash_grid));
+    for (hash_grid, direction) in [(false, None), (true, None), (true, Some(4))] {
+        frozen_equals_tape(&sphere_network_seeing(hash_grid, direction));
     }
 }
 
 fn frozen_equals_tape(net: &RadianceNetwork) {
     let mut rng = Pcg64::seed_from_u64(3);
     let points = Array2::from_shape_simple_fn((300, 3), || rng.random_range(-1.5f32..1.5));
-    let dirs = Array2::from_shape_fn((300, 3), |(_, j)| if j == 1 { 1.0 } else { 0.0 });
+    // Runs of equal directions, as a renderer hands a ray's samples (the frozen field encodes a direction once a
+    // run), of 1 to 7 rows, a direction now and then coming back after another.
+    let mut dirs = Array2::zeros((300, 3));
+    let mut seen: Vec<[f32; 3]> = Vec::new();
+    let mut row = 0;
+    while row < 300 {
+        let d = match seen.len() {
+            n if n > 1 && rng.random_bool(0.2) => seen[n - 2],
+            _ => {
+                let v = Vec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.5).normalize();
+                [v.x, v.y, v.z]
+            }
+        };
+        seen.push(d);
+        for _ in 0..rng.random_range(1..8usize).min(300 - row) {
+            dirs.row_mut(row).assign(&nsr_autodiff::ndarray::arr1(&d));
+            row += 1;
+        }
+    }
     let frozen = FrozenField::new(net, Aabb::new(Vec3::repeat(-2.0), Vec3::repeat(2.0)), None);
     let fast = frozen.eval_values(points.clone(), dirs.clone());
     let tape = Tape::<f32>::new();

@@ -5,7 +5,7 @@
 
 use crate::model::{Activation, Harmonic, NeuralSdf, RadianceLayout, RadianceNetwork};
 use nsr_autodiff::fused::{Dense, DenseStack};
-use nsr_autodiff::ndarray::{Array2, s};
+use nsr_autodiff::ndarray::{Array2, ArrayView2, Axis, s};
 use nsr_autodiff::{Real, Tape, Var};
 use nsr_render::accel::{GridSettings, OccupancyGrid};
 use nsr_render::volume::{FieldOutput, FieldValues, RadianceField, VolumeSettings};
@@ -139,17 +139,35 @@ impl FrozenField {
         let encoded = cfg.point_encoding().encode(&self.weights, points.view());
         let mut out = Array2::zeros((n, trunk.outputs()));
         trunk.forward(encoded.view(), out.view_mut());
-        let direction = cfg.direction_freqs.map(|freqs| Harmonic { freqs }.encode(dirs.view()));
         let f = cfg.feature_width;
         let mut x = Array2::zeros((n, colour.inputs()));
         x.slice_mut(s![.., ..f]).assign(&out.slice(s![.., 1..1 + f]));
-        if let Some(d) = &direction {
-            x.slice_mut(s![.., f..]).assign(d);
+        if let Some(freqs) = cfg.direction_freqs {
+            encode_directions(Harmonic { freqs }, dirs.view(), &mut x, f);
         }
         let mut rgb = Array2::zeros((n, 3));
         colour.forward(x.view(), rgb.view_mut());
         rgb.mapv_inplace(|z| 1.0 / (1.0 + (-z).exp()));
         FieldValues { geometry: out.slice(s![.., 0..1]).to_owned(), colour: rgb }
+    }
+}
+
+/// The encoding of `dirs` into the columns from `from` on of `out`, computed once per run of equal rows: the
+/// renderer hands each ray's samples together, all with the ray's direction, so a view encodes one direction a
+/// ray instead of one a sample.
+fn encode_directions(encoding: Harmonic, dirs: ArrayView2<'_, f32>, out: &mut Array2<f32>, from: usize) {
+    let n = dirs.nrows();
+    let starts: Vec<usize> = (0..n).filter(|&i| i == 0 || dirs.row(i) != dirs.row(i - 1)).collect();
+    let encoded = encoding.encode(dirs.select(Axis(0), &starts).view());
+    let width = out.ncols();
+    let out = out.as_slice_mut().expect("a fresh array is standard layout");
+    for (k, &start) in starts.iter().enumerate() {
+        let end = starts.get(k + 1).copied().unwrap_or(n);
+        let code = encoded.row(k);
+        let code = code.as_slice().expect("a fresh array is standard layout");
+        for row in out[start * width..end * width].chunks_exact_mut(width) {
+            row[from..].copy_from_slice(code);
+        }
     }
 }
 

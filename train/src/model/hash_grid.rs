@@ -28,12 +28,15 @@ struct Level {
     res: u64,
     /// Whether its corners fit its table block one to a row.
     dense: bool,
+    /// Per axis, what a corner's coordinate is multiplied by in its row: the axis's stride when dense, else its
+    /// hash prime.
+    mult: [u64; 3],
     /// Cells per unit length along each axis (the slope of a corner's weight).
     scale: [f64; 3],
 }
 
 /// One level's trilinear blend for the untaped encoding: the corners of [`HashGrid::for_corners`], the weights
-/// as the tape's (the product of its f64 factors, rounded to f32), `F` features summed in f32.
+/// as the tape's (the product of the same f64 factors, rounded to f32), `F` features summed in f32.
 struct Blend8<'a> {
     grid: &'a HashGrid,
     level: &'a Level,
@@ -42,30 +45,90 @@ struct Blend8<'a> {
 }
 
 impl Blend8<'_> {
-    /// The 8 corner rows and weights of the cell holding `u`.
-    #[inline(always)]
-    fn corners(&self, u: &[f64; 3]) -> ([usize; CORNERS], [f32; CORNERS]) {
-        let mut row = [0usize; CORNERS];
-        let mut weight = [0.0f32; CORNERS];
-        self.grid.for_corners(self.level, *u, |corner, r, f| {
-            row[corner] = r as usize;
-            weight[corner] = (f[0] * f[1] * f[2]) as f32;
-        });
-        (row, weight)
-    }
-
-    /// Level `l`'s `F` features of every point, into its columns of `out` (`points x width`).
-    fn level<const F: usize>(&self, u: &[[f64; 3]], out: &mut [f32], width: usize, l: usize) {
-        for (u, o) in u.iter().zip(out.chunks_exact_mut(width)) {
-            let (row, weight) = self.corners(u);
-            let mut acc = [0.0f32; F];
-            for c in 0..CORNERS {
-                let entry: &[f32; F] = self.rows[row[c] * F..][..F].try_into().expect("F features");
-                for q in 0..F {
-                    acc[q] += weight[c] * entry[q];
+    /// Level `l`'s `F` features of every point, into its columns of `out` (`points x width`); `u` holds the
+    /// points' unit coordinates axis by axis, padded to whole runs.
+    ///
+    /// In runs of [`GATHER_RUN`] points: every corner's row and weight for the whole run first
+    /// ([`run_corners`], vectorised), then the blends, whose loads no longer wait behind each point's corner
+    /// arithmetic (1.5-2x faster than finding and blending the corners point by point).
+    fn level<const F: usize>(&self, u: &[Vec<f64>; 3], out: &mut [f32], width: usize, l: usize) {
+        let level = self.level;
+        let run = RunLevel {
+            res: level.res as f64,
+            last: (level.res - 1) as u32,
+            mult: level.mult.map(|m| m as u32),
+            dense: level.dense,
+            mask: (self.grid.table_rows() - 1) as u32,
+        };
+        let mut rows = [[0u32; GATHER_RUN]; CORNERS];
+        let mut weights = [[0.0f32; GATHER_RUN]; CORNERS];
+        for (r, out) in out.chunks_mut(GATHER_RUN * width).enumerate() {
+            let at = |a: usize| -> &[f64; GATHER_RUN] {
+                u[a][r * GATHER_RUN..][..GATHER_RUN].try_into().expect("u is padded to whole runs")
+            };
+            run_corners([at(0), at(1), at(2)], &run, &mut rows, &mut weights);
+            for (k, o) in out.chunks_exact_mut(width).enumerate() {
+                let mut acc = [0.0f32; F];
+                for c in 0..CORNERS {
+                    let entry: &[f32; F] = self.rows[rows[c][k] as usize * F..][..F].try_into().expect("F features");
+                    for f in 0..F {
+                        acc[f] += weights[c][k] * entry[f];
+                    }
                 }
+                o[l * F..][..F].copy_from_slice(&acc);
             }
-            o[l * F..][..F].copy_from_slice(&acc);
+        }
+    }
+}
+
+/// Points whose corners are found before any of them is blended.
+const GATHER_RUN: usize = 32;
+
+/// A level's constants for [`run_corners`], rows in u32: a dense row is below the block's 2^24 rows at most,
+/// and a hashed one keeps only the bits under the mask, which the low 32 bits of each product decide.
+struct RunLevel {
+    res: f64,
+    last: u32,
+    mult: [u32; 3],
+    dense: bool,
+    mask: u32,
+}
+
+/// The rows and trilinear weights of the 8 corners of every point of a run at one level, as
+/// [`HashGrid::for_corners`] finds them (the same f64 factors, multiplied in the same order, then rounded): each
+/// step over the whole run, in loops the compiler vectorises.
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+avx512dq", "x86_64+avx2+fma"))]
+fn run_corners(
+    u: [&[f64; GATHER_RUN]; 3],
+    level: &RunLevel,
+    rows: &mut [[u32; GATHER_RUN]; CORNERS],
+    weights: &mut [[f32; GATHER_RUN]; CORNERS],
+) {
+    let mut cell = [[0u32; GATHER_RUN]; 3];
+    let mut factor = [[[0.0f64; GATHER_RUN]; 2]; 3];
+    for a in 0..3 {
+        for k in 0..GATHER_RUN {
+            // `u` is in [0, 1], so the cell index fits an i32 and truncation is the floor.
+            let x = u[a][k] * level.res;
+            let c = (x as i32 as u32).min(level.last);
+            let frac = x - c as f64;
+            (cell[a][k], factor[a][0][k], factor[a][1][k]) = (c, 1.0 - frac, frac);
+        }
+    }
+    for corner in 0..CORNERS {
+        let (i, j, q) = (corner & 1, (corner >> 1) & 1, corner >> 2);
+        let term = |a: usize, k: usize, o: usize| (cell[a][k] + o as u32).wrapping_mul(level.mult[a]);
+        if level.dense {
+            for (k, row) in rows[corner].iter_mut().enumerate() {
+                *row = term(0, k, i) + term(1, k, j) + term(2, k, q);
+            }
+        } else {
+            for (k, row) in rows[corner].iter_mut().enumerate() {
+                *row = (term(0, k, i) ^ term(1, k, j) ^ term(2, k, q)) & level.mask;
+            }
+        }
+        for k in 0..GATHER_RUN {
+            weights[corner][k] = (factor[0][i][k] * factor[1][j][k] * factor[2][q][k]) as f32;
         }
     }
 }
@@ -161,9 +224,11 @@ impl HashGrid {
         (0..self.levels)
             .map(|level| {
                 let res = self.resolution(level) as u64;
+                let dense = (res + 1).pow(3) <= rows;
                 Level {
                     res,
-                    dense: (res + 1).pow(3) <= rows,
+                    dense,
+                    mult: std::array::from_fn(|a| if dense { (res + 1).pow(a as u32) } else { PRIMES[a] }),
                     scale: std::array::from_fn(|a| res as f64 / (hi[a] as f64 - lo[a] as f64)),
                 }
             })
@@ -180,7 +245,7 @@ impl HashGrid {
 
     /// Calls `f(corner, row, factors)` for the 8 corners of the cell of `level` that holds `u`: the corner's row
     /// in the level's block and its linear weights along each axis (their product is its trilinear weight).
-    #[inline]
+    #[inline(always)]
     fn for_corners(&self, level: &Level, u: [f64; 3], mut f: impl FnMut(usize, u32, [f64; 3])) {
         let mask = self.table_rows() as u64 - 1;
         let mut cell = [0u64; 3];
@@ -192,11 +257,7 @@ impl HashGrid {
         }
         // Per axis: the two corners' terms of the row (dense: the coordinate times the axis's stride; hashed: times
         // its prime) and their linear weights.
-        let side = level.res + 1;
-        let terms: [[u64; 2]; 3] = std::array::from_fn(|a| {
-            let m = if level.dense { side.pow(a as u32) } else { PRIMES[a] };
-            [cell[a] * m, (cell[a] + 1) * m]
-        });
+        let terms: [[u64; 2]; 3] = std::array::from_fn(|a| [cell[a] * level.mult[a], (cell[a] + 1) * level.mult[a]]);
         let weights: [[f64; 2]; 3] = std::array::from_fn(|a| [1.0 - frac[a], frac[a]]);
         for corner in 0..CORNERS {
             let (i, j, k) = (corner & 1, (corner >> 1) & 1, corner >> 2);
@@ -228,9 +289,14 @@ impl HashGrid {
         // Level after level over a block of points, so one level's table block stays in cache while the block's
         // corners are read from it.
         let block = |points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>| {
-            let u: Vec<[f64; 3]> =
-                points.rows().into_iter().map(|p| self.unit([p[0] as f64, p[1] as f64, p[2] as f64]).0).collect();
-            let mut encoded = vec![0.0f32; u.len() * width];
+            // The unit coordinates axis by axis, padded with 0 (a corner like any other) to whole runs.
+            let padded = points.nrows().next_multiple_of(GATHER_RUN);
+            let mut u: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; padded]);
+            for (k, p) in points.rows().into_iter().enumerate() {
+                let unit = self.unit([p[0] as f64, p[1] as f64, p[2] as f64]).0;
+                (u[0][k], u[1][k], u[2][k]) = (unit[0], unit[1], unit[2]);
+            }
+            let mut encoded = vec![0.0f32; points.nrows() * width];
             for (l, level) in levels.iter().enumerate() {
                 let rows = &src[l * rows * self.features..][..rows * self.features];
                 let blend = Blend8 { grid: self, level, rows };
