@@ -31,27 +31,49 @@ fn fifty_kills_at_random_moments_lose_no_checkpoint_and_no_step() {
 fn runs_stopped_by_time_mid_epoch_resume_bit_for_bit() {
     let dir = scratch("time");
     let (stopped, whole) = (dir.join("stopped"), dir.join("whole"));
-    let args = |d: &Path, extra: &[&str]| small_args(d, &[&["training.render_interval=0"][..], extra].concat());
+    // A measurement every 2 steps, so the timeline has points from every run of the stopped one.
+    let args = |d: &Path, extra: &[&str]| {
+        small_args(d, &[&["training.render_interval=0", "training.eval_every_steps=2"][..], extra].concat())
+    };
     for d in [&stopped, &whole] {
         std::fs::create_dir_all(d).unwrap();
         sphere_cloud(d);
     }
-    // A limit of 1 us stops each run after its first step: five runs stop after steps 1 to 5, three of them part
-    // way through an epoch of 2 steps (the first run also pretrains, outside the limit's clock).
-    for k in 1..=5u64 {
-        let out = nsr().args(args(&stopped, &["training.max_seconds=0.000001", "training.resume=true"])).output();
-        let out = out.unwrap();
+    let run = |d: &Path, extra: &[&str]| {
+        let out = nsr().args(args(d, extra)).output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let s = summary(&stopped);
+        summary(d)
+    };
+    // The clock goes on from a resumed run's last step, so a limit a nanosecond past the seconds trained so far
+    // stops each run after one step: five runs stop after steps 1 to 5, three of them part way through an epoch
+    // of 2 steps (the first run also pretrains, outside the limit's clock).
+    let mut trained = 0.0f64;
+    for k in 1..=5u64 {
+        let limit = if k == 1 { 1e-6 } else { trained + 1e-9 };
+        let s = run(&stopped, &[&format!("training.max_seconds={limit}"), "training.resume=true"]);
         assert_eq!((s["steps"].as_u64(), s["stopped_by_time"].as_bool()), (Some(k), Some(true)), "{s}");
         assert_eq!(s["epochs"].as_u64(), Some(k / 2), "only whole epochs count: {s}");
+        let seconds = s["seconds"].as_f64().unwrap();
+        assert!(seconds >= limit && seconds > trained, "{seconds} s after {trained} s, limit {limit}");
+        trained = seconds;
+        if k == 3 {
+            // A run resumed with its time spent takes no step and keeps its clock.
+            let again = run(&stopped, &[&format!("training.max_seconds={trained}"), "training.resume=true"]);
+            assert_eq!((again["steps"].as_u64(), again["seconds"].as_f64()), (Some(3), Some(trained)), "{again}");
+        }
     }
-    let out = nsr().args(args(&stopped, &["training.num_epochs=6", "training.resume=true"])).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let out = nsr().args(args(&whole, &["training.num_epochs=6"])).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let resumed = run(&stopped, &["training.num_epochs=6", "training.resume=true"]);
+    let uninterrupted = run(&whole, &["training.num_epochs=6"]);
     assert_eq!(differences(&run_files(&stopped), &run_files(&whole)), Vec::<String>::new());
-    assert_eq!(summary(&whole)["steps"], 12);
+    assert_eq!(uninterrupted["steps"], 12);
+    // The whole timeline, each point's steps, loss and measurement as the uninterrupted run's (the seconds differ).
+    let timeline = |s: &serde_json::Value| -> Vec<serde_json::Value> {
+        let points = s["timeline"].as_array().unwrap().iter().cloned();
+        points.map(|mut p| p.as_object_mut().unwrap().remove("seconds").map(|_| p).unwrap()).collect()
+    };
+    assert_eq!(timeline(&resumed).len(), 6, "{resumed}");
+    assert_eq!(timeline(&resumed), timeline(&uninterrupted));
+    assert!(resumed["seconds"].as_f64().unwrap() > trained, "{resumed}");
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -5,8 +5,8 @@ use std::time::{Duration, Instant};
 
 use nsr_train::RunRng;
 use nsr_train::checkpoint::{
-    AdamState, Checkpoint, CheckpointError, PartialEpoch, SIDECAR, TensorMap, TrainingState, load_checkpoint,
-    save_checkpoint,
+    AdamState, Checkpoint, CheckpointError, ClockState, PartialEpoch, SIDECAR, TensorMap, TrainingState,
+    load_checkpoint, save_checkpoint,
 };
 use nsr_train::driver::{Health, Watch};
 use rand::SeedableRng;
@@ -45,6 +45,12 @@ fn ckpt(epoch: u64, big: bool) -> Checkpoint {
                 loss_sum: 0.25 * epoch as f64,
                 loss_steps: 3,
             }),
+            clock: ClockState {
+                seconds: 1.5 * epoch as f64,
+                timeline: vec![json!({"seconds": 0.75, "steps": 3, "loss": 0.5, "psnr": 20.25, "views": [20.25]})],
+                loss_sum: 0.125 * epoch as f64,
+                loss_steps: 2,
+            },
         }),
     }
 }
@@ -210,7 +216,7 @@ fn version_1_sidecars_are_converted() {
     let mut original = ckpt(4, false);
     // Version 1 kept no loss curve and no spike monitor.
     let t = original.training.as_mut().unwrap();
-    (t.curve, t.health, t.in_epoch) = (Vec::new(), Health::default(), None);
+    (t.curve, t.health, t.in_epoch, t.clock) = (Vec::new(), Health::default(), None, ClockState::default());
     save_checkpoint(dir.path(), &original).unwrap();
     as_version_1(dir.path(), json!({"adam_steps": 40, "lr": 1e-4, "steps_total": 40}));
     // Version 1 stored no betas or eps: its Adam always ran with the defaults, which the conversion fills in.
@@ -223,18 +229,18 @@ fn version_1_sidecars_are_converted() {
 }
 
 #[test]
-fn version_2_sidecars_from_before_the_curve_and_the_monitor_load_with_empty_ones() {
+fn version_2_sidecars_from_before_the_curve_the_monitor_and_the_clock_load_with_empty_ones() {
     let dir = tempfile::tempdir().unwrap();
     let mut original = ckpt(3, false);
     assert_eq!(original.training.as_ref().unwrap().health.warnings.len(), 3, "the fixture has spikes");
     save_checkpoint(dir.path(), &original).unwrap();
     edit_sidecar(dir.path(), |v| {
-        for key in ["curve", "health"] {
+        for key in ["curve", "health", "clock"] {
             v["training"].as_object_mut().unwrap().remove(key).expect("the sidecar keeps it");
         }
     });
     let t = original.training.as_mut().unwrap();
-    (t.curve, t.health) = (Vec::new(), Health::default());
+    (t.curve, t.health, t.clock) = (Vec::new(), Health::default(), ClockState::default());
     assert_eq!(load_checkpoint(dir.path()).unwrap(), original);
 }
 

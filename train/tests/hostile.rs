@@ -296,6 +296,7 @@ fn checkpoint() -> Checkpoint {
         curve: vec![0.5, 0.25, 0.125],
         health: Default::default(),
         in_epoch: Some(PartialEpoch { steps_left: 2, task: serde_json::json!([[3, 1]]), loss_sum: 0.5, loss_steps: 3 }),
+        clock: Default::default(),
     };
     Checkpoint { task: serde_json::json!({"seed": 7}), weights, training: Some(training) }
 }

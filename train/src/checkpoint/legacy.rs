@@ -64,6 +64,7 @@ pub(super) fn load_v1(
             curve: Vec::new(),
             health: Default::default(),
             in_epoch: None,
+            clock: Default::default(),
         })
     };
     Ok(Checkpoint { task, weights: read(&s.weights)?, training })

@@ -30,6 +30,6 @@ mod tensors;
 
 pub use error::{CheckpointError, Result};
 pub use params::{adam_state, load_params, param_tensors, restore_adam};
-pub use state::{AdamState, PartialEpoch, TrainingState};
+pub use state::{AdamState, ClockState, PartialEpoch, TrainingState};
 pub use store::{Checkpoint, SIDECAR, has_checkpoint, load_checkpoint, save_checkpoint};
 pub use tensors::TensorMap;

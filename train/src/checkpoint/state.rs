@@ -29,6 +29,23 @@ pub struct TrainingState {
     /// The epoch `training.max_seconds` interrupted (`epoch` counts the completed ones only), so a resumed run
     /// finishes it with the same batches instead of starting the next.
     pub in_epoch: Option<PartialEpoch>,
+    /// The training clock and the timeline, so a resumed run counts `training.max_seconds` and
+    /// `training.eval_at_seconds` on from where it stopped and reports the whole timeline.
+    pub clock: ClockState,
+}
+
+/// Where a run's training clock and its timeline stood.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClockState {
+    /// Training seconds at the last step (evaluations excluded).
+    pub seconds: f64,
+    /// The summary's timeline so far, one JSON object a measurement.
+    pub timeline: Vec<serde_json::Value>,
+    /// The sum of the total losses since the last measurement, and their count (the next one's mean loss).
+    pub loss_sum: f64,
+    /// See `loss_sum`.
+    pub loss_steps: u32,
 }
 
 /// What is left of an epoch stopped part way.
@@ -80,4 +97,8 @@ pub(super) struct TrainingRecord {
     /// Absent when the last epoch was complete.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub in_epoch: Option<PartialEpoch>,
+    /// Absent in sidecars written before the clock was kept: a clock at zero and no timeline (such a run counts
+    /// its time from the resume, as it used to).
+    #[serde(default)]
+    pub clock: ClockState,
 }

@@ -99,6 +99,7 @@ pub fn save_checkpoint(dir: &Path, ckpt: &Checkpoint) -> Result<PathBuf> {
                 curve: t.curve.clone(),
                 health: t.health.clone(),
                 in_epoch: t.in_epoch.clone(),
+                clock: t.clock.clone(),
             })
         }
         None => None,
@@ -161,6 +162,7 @@ pub fn load_checkpoint(path: &Path) -> Result<Checkpoint> {
             curve: t.curve,
             health: t.health,
             in_epoch: t.in_epoch,
+            clock: t.clock,
         }),
         None => None,
     };

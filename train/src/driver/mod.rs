@@ -12,15 +12,16 @@
 //! run with [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from
 //! it, so the last good checkpoint stays in place; a checkpoint that cannot be written ([`Error::Save`]) leaves it
 //! in place too. A finite spike of the eikonal term or the gradient norm only warns ([`Health`]). The summary's
-//! `curve` (each epoch's mean loss) and `warnings` cover the whole run: both are checkpointed with the generator,
-//! so a resumed run reports what an uninterrupted one would.
+//! `curve` (each epoch's mean loss), `warnings` and `timeline` cover the whole run: they are checkpointed with the
+//! generator and the training clock, so a resumed run reports what an uninterrupted one would, and its
+//! `training.max_seconds` and `training.eval_at_seconds` count the training seconds of the run it resumed too.
 
 mod clock;
 mod health;
 
 use crate::checkpoint::{
-    Checkpoint, CheckpointError, PartialEpoch, TrainingState, adam_state, has_checkpoint, load_checkpoint, load_params,
-    param_tensors, restore_adam, save_checkpoint,
+    Checkpoint, CheckpointError, ClockState, PartialEpoch, TrainingState, adam_state, has_checkpoint, load_checkpoint,
+    load_params, param_tensors, restore_adam, save_checkpoint,
 };
 use crate::config::TrainingConfig;
 use crate::progress::Progress;
@@ -97,13 +98,13 @@ pub trait LossTerms: Serialize + Copy {
 
 /// What a finished run reports (written as the summary JSON).
 #[derive(Clone, Debug, Serialize)]
-pub struct Summary<L, E, O> {
+pub struct Summary<L, O> {
     /// Epochs completed (including those of an earlier run that this one resumed; one `training.max_seconds`
     /// stopped part way is not, and a resumed run finishes it).
     pub epochs: u64,
     /// Optimisation steps taken, pretraining excluded.
     pub steps: u64,
-    /// Wall time of this process's training, seconds (evaluations excluded).
+    /// Training seconds up to the last step, evaluations excluded (those of a run this one resumed included).
     pub seconds: f64,
     /// Whether `training.max_seconds` or `training.max_steps` ended the run.
     pub stopped_by_time: bool,
@@ -113,15 +114,17 @@ pub struct Summary<L, E, O> {
     pub curve: Vec<f32>,
     /// The spikes of the eikonal term and the gradient norm (see [`Health`]), from the first step.
     pub warnings: Vec<Warning>,
-    /// The measurements at `training.eval_at_seconds`.
-    pub timeline: Vec<TimelinePoint<E>>,
+    /// The measurements at `training.eval_at_seconds` and every `training.eval_every_steps`, each a
+    /// [`TimelinePoint`] as JSON (a resumed run's earlier ones are read back from its checkpoint as they were
+    /// written).
+    pub timeline: Vec<serde_json::Value>,
     /// The task's final outputs.
     #[serde(flatten)]
     pub outcome: O,
 }
 
 /// The summary of a run of task `T`.
-pub type TaskSummary<T> = Summary<<T as Task>::Losses, <T as Task>::Evaluation, <T as Task>::Outcome>;
+pub type TaskSummary<T> = Summary<<T as Task>::Losses, <T as Task>::Outcome>;
 
 /// One measurement of the timeline.
 #[derive(Clone, Debug, Serialize)]
@@ -154,6 +157,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
     let (mut epoch, mut steps, mut pretrained) = (0u64, 0u64, cfg.pretrain_iters == 0);
     let mut saved_any = false;
     let (mut curve, mut health, mut partial) = (Vec::new(), Health::default(), None);
+    let mut resumed = ClockState::default();
     if cfg.resume && has_checkpoint(dir) {
         let ckpt = load_checkpoint(dir)?;
         task.check_resume(&ckpt.task, dir)?;
@@ -164,7 +168,7 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         load_params(task.params_mut(), &ckpt.weights, dir)?;
         adam = restore_adam(&state.adam, &state.moments, task.params(), dir)?;
         (epoch, steps, pretrained, rng) = (state.epoch, state.steps, state.pretrained, state.rng);
-        (curve, health, partial) = (state.curve, state.health, state.in_epoch);
+        (curve, health, partial, resumed) = (state.curve, state.health, state.in_epoch, state.clock);
         if let Some(p) = &partial {
             task.resume_epoch(&p.task, p.steps_left, dir)?;
         }
@@ -193,28 +197,35 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             }
         }
         pretrained = true;
-        let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
+        let (in_epoch, clock) = (None, resumed.clone());
+        let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch, clock };
         save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
         task.checkpointed();
         saved_any = true;
     }
 
-    let mut clock = TrainingClock::new();
+    // The clock goes on from the resumed run's last step, whose reading consumed every mark it had passed (one
+    // measurement stands for all the marks a step passes).
+    let mut seconds = resumed.seconds;
+    let mut clock = TrainingClock::starting_at(seconds);
     let mut marks = cfg.eval_at_seconds.clone();
+    if steps > 0 {
+        marks.retain(|&mark| mark > seconds);
+    }
     marks.sort_by(f64::total_cmp);
     let mut marks = marks.into_iter().peekable();
-    let mut timeline = Vec::new();
+    let mut timeline = resumed.timeline;
     let mut progress = Progress::new(task.name(), epoch, cfg.num_epochs, steps);
     let mut losses: Option<T::Losses> = None;
     let mut stopped_by_time = false;
-    let mut since_eval = (0.0f64, 0u32);
+    let mut since_eval = (resumed.loss_sum, resumed.loss_steps);
     let watch = Watch { window: cfg.health_window as usize, factor: cfg.health_factor };
-    let budget_spent = |steps: u64, clock: &TrainingClock| {
-        cfg.max_seconds.is_some_and(|s| clock.seconds() >= s) || cfg.max_steps.is_some_and(|m| steps >= m)
+    let budget_spent = |steps: u64, seconds: f64| {
+        cfg.max_seconds.is_some_and(|s| seconds >= s) || cfg.max_steps.is_some_and(|m| steps >= m)
     };
     while epoch < cfg.num_epochs {
-        // A run resumed with its step budget already spent goes straight to its outputs (any partial epoch kept).
-        if cfg.max_steps.is_some_and(|m| steps >= m) {
+        // A run resumed with its budget already spent goes straight to its outputs (any partial epoch kept).
+        if budget_spent(steps, seconds) {
             stopped_by_time = true;
             break;
         }
@@ -247,23 +258,24 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             steps += 1;
             progress.update(epoch, steps, &l.message());
             losses = Some(l);
-            let due = marks.peek().is_some_and(|&mark| clock.seconds() >= mark);
+            // One reading a step decides the marks and the budget, and is what a checkpoint records.
+            seconds = clock.seconds();
+            let due = marks.peek().is_some_and(|&mark| seconds >= mark);
+            while marks.next_if(|&mark| seconds >= mark).is_some() {}
             let every = cfg.eval_every_steps.is_some_and(|n| steps.is_multiple_of(n));
             if due || every {
-                if due {
-                    marks.next();
-                }
                 // The evaluation is not training: the clock stops while it runs.
                 clock.pause();
                 if let Some(evaluation) = task.evaluate()? {
-                    progress.println(&format!("{:.0} s, step {steps}: {evaluation}", clock.seconds()));
+                    progress.println(&format!("{seconds:.0} s, step {steps}: {evaluation}"));
                     let loss = since_eval.0 / since_eval.1 as f64;
-                    timeline.push(TimelinePoint { seconds: clock.seconds(), steps, loss, evaluation });
+                    let point = TimelinePoint { seconds, steps, loss, evaluation };
+                    timeline.push(serde_json::to_value(&point).expect("timeline points serialise"));
                     since_eval = (0.0, 0);
                 }
                 clock.resume();
             }
-            if budget_spent(steps, &clock) {
+            if budget_spent(steps, seconds) {
                 stopped_by_time = true;
                 if done < todo {
                     let (loss_sum, loss_steps) = epoch_loss;
@@ -285,7 +297,8 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
             break;
         }
         if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
-            let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None };
+            let clock = clock_state(seconds, &timeline, since_eval);
+            let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None, clock };
             save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
             task.checkpointed();
             saved_any = true;
@@ -297,8 +310,8 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         }
     }
     progress.finish();
-    let seconds = clock.seconds();
-    let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: partial };
+    let clock = clock_state(seconds, &timeline, since_eval);
+    let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: partial, clock };
     save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
     task.checkpointed();
     let warnings = health.warnings.clone();
@@ -352,6 +365,12 @@ struct Position<'a> {
     curve: &'a [f32],
     health: &'a Health,
     in_epoch: Option<PartialEpoch>,
+    clock: ClockState,
+}
+
+/// The clock's record for a checkpoint: the last step's reading, the timeline, the losses since its last point.
+fn clock_state(seconds: f64, timeline: &[serde_json::Value], since_eval: (f64, u32)) -> ClockState {
+    ClockState { seconds, timeline: timeline.to_vec(), loss_sum: since_eval.0, loss_steps: since_eval.1 }
 }
 
 /// Writes the run's checkpoint.
@@ -367,6 +386,7 @@ fn save<T: Task>(dir: &Path, task: &T, adam: &Adam<f32>, rng: &RunRng, at: &Posi
         curve: at.curve.to_vec(),
         health: at.health.clone(),
         in_epoch: at.in_epoch.clone(),
+        clock: at.clock.clone(),
     };
     let ckpt = Checkpoint { task: task.describe(), weights: param_tensors(task.params()), training: Some(training) };
     save_checkpoint(dir, &ckpt)?;
