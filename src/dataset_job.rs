@@ -2,8 +2,8 @@
 //! against a scene whose true surface is known.
 //!
 //! Cameras look at the origin from a sphere of radius `--radius` (z up): the training views from a Fibonacci
-//! spiral of `--views` directions, uniform by area over the band `z >= LOWEST_Z` of the unit sphere (the upper
-//! hemisphere and a little below the equator), the test views from the same spiral of `--test-views` directions
+//! spiral of `--views` directions, uniform by area over the band `z >= --lowest-z` of the unit sphere (by default
+//! the upper hemisphere and a little below the equator; -1 for the whole sphere), the test views from the same spiral of `--test-views` directions
 //! turned by half the golden angle, so no test view repeats a training view. The focal length is the config's
 //! `cameras.focal` (default 2, the SPEC VolSDF cameras). Each view is sphere-traced with the config's tracer
 //! (`renderer.far` raised where needed to reach past the scene from the cameras) and lit by a fixed key light
@@ -20,9 +20,9 @@ use nsr_sdf::Vec3;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Lowest `z` of a camera direction: about 11.5 degrees below the equator, so the training views also see a
-/// little of the underside.
-const LOWEST_Z: f64 = -0.2;
+/// The default lowest `z` of a camera direction: about 11.5 degrees below the equator, so the training views
+/// also see a little of the underside (as the lego's views, which are all above it, do not).
+pub const LOWEST_Z: f64 = -0.2;
 
 /// What `nsr dataset` writes.
 pub struct DatasetOptions {
@@ -36,15 +36,18 @@ pub struct DatasetOptions {
     pub size: Option<[usize; 2]>,
     /// Distance of the cameras from the origin.
     pub radius: f32,
+    /// The lowest `z` of a camera's direction, in [-1, 1).
+    pub lowest_z: f64,
 }
 
-/// `n` unit directions of a Fibonacci spiral over `z in [LOWEST_Z, 1]`: `z` stepped evenly (even steps in `z` are
-/// even steps in area on a sphere), the azimuth advanced by the golden angle from `phase`.
-pub fn spiral(n: usize, phase: f64) -> Vec<Vec3> {
+/// `n` unit directions of a Fibonacci spiral over `z in [lowest_z, 1]`: `z` stepped evenly (even steps in `z` are
+/// even steps in area on a sphere; none at the poles, where a camera with z up has no sideways), the azimuth
+/// advanced by the golden angle from `phase`.
+pub fn spiral(n: usize, phase: f64, lowest_z: f64) -> Vec<Vec3> {
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..n)
         .map(|k| {
-            let z = 1.0 - (1.0 - LOWEST_Z) * (k as f64 + 0.5) / n as f64;
+            let z = 1.0 - (1.0 - lowest_z) * (k as f64 + 0.5) / n as f64;
             let r = (1.0 - z * z).sqrt();
             let phi = phase + golden * k as f64;
             Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32)
@@ -92,6 +95,9 @@ pub fn run(cfg: RenderConfig, options: &DatasetOptions) -> Result<()> {
     if !(options.radius.is_finite() && options.radius > 0.0) {
         bail!("--radius: expected a finite distance > 0, got {}", options.radius);
     }
+    if !(-1.0..1.0).contains(&options.lowest_z) {
+        bail!("--lowest-z: expected a z in [-1, 1) (-1: the whole sphere), got {}", options.lowest_z);
+    }
     let [w, h] = options.size.unwrap_or(cfg.data.image_size);
     if w == 0 || h == 0 {
         let from = if options.size.is_some() { "--size" } else { "key `data.image_size`" };
@@ -109,7 +115,7 @@ pub fn run(cfg: RenderConfig, options: &DatasetOptions) -> Result<()> {
     let mut total = 0usize;
     for (split, n, phase) in [("train", options.views, 0.0), ("test", options.test_views, 0.5)] {
         let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-        let cams = cameras(&spiral(n, phase * golden), options.radius, focal, [w, h])
+        let cams = cameras(&spiral(n, phase * golden, options.lowest_z), options.radius, focal, [w, h])
             .context("--radius/--size: the cameras")?;
         for (k, cam) in cams.iter().enumerate() {
             let frame = trace(scene.sdf(), cam, &settings);
@@ -165,14 +171,19 @@ mod tests {
 
     #[test]
     fn spiral_covers_the_band_evenly() {
-        let d = spiral(100, 0.0);
-        assert!(d.iter().all(|v| (v.norm() - 1.0).abs() < 1e-6 && v.z >= LOWEST_Z as f32 && v.z < 1.0));
-        // Even in z: the mean z is the band's middle; the azimuths spread (the mean direction is near the axis).
-        let mean = d.iter().sum::<Vec3>() / 100.0;
-        assert!((mean.z - 0.4).abs() < 1e-3 && mean.xy().norm() < 0.05, "{mean:?}");
-        let test = spiral(20, 0.5 * std::f64::consts::PI * (3.0 - 5f64.sqrt()));
-        let nearest = test.iter().map(|t| d.iter().map(|v| (t - v).norm()).fold(f32::INFINITY, f32::min));
-        assert!(nearest.fold(f32::INFINITY, f32::min) > 1e-3, "a test view repeats a training view");
+        for (lowest, middle) in [(LOWEST_Z, 0.4), (-1.0, 0.0)] {
+            let d = spiral(100, 0.0, lowest);
+            assert!(d.iter().all(|v| (v.norm() - 1.0).abs() < 1e-6 && v.z >= lowest as f32 && v.z < 1.0));
+            // Even in z: the mean z is the band's middle; the azimuths spread (the mean direction is near the axis).
+            let mean = d.iter().sum::<Vec3>() / 100.0;
+            assert!((mean.z - middle).abs() < 1e-3 && mean.xy().norm() < 0.05, "{mean:?}");
+            // Down to the lowest z, by half a step.
+            let low = d.iter().map(|v| v.z).fold(f32::INFINITY, f32::min) as f64;
+            assert!((low - (lowest + (1.0 - lowest) / 200.0)).abs() < 1e-6, "{low}");
+            let test = spiral(20, 0.5 * std::f64::consts::PI * (3.0 - 5f64.sqrt()), lowest);
+            let nearest = test.iter().map(|t| d.iter().map(|v| (t - v).norm()).fold(f32::INFINITY, f32::min));
+            assert!(nearest.fold(f32::INFINITY, f32::min) > 1e-3, "a test view repeats a training view");
+        }
     }
 
     #[test]
@@ -180,7 +191,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("nsr-dataset-poses-{}", std::process::id()));
         std::fs::create_dir_all(dir.join("train")).unwrap();
         let (w, h) = (9, 7);
-        let cams = cameras(&spiral(12, 0.0), 4.0, 2.0, [w, h]).unwrap();
+        let cams = cameras(&spiral(12, 0.0, LOWEST_Z), 4.0, 2.0, [w, h]).unwrap();
         std::fs::write(dir.join("transforms_train.json"), transforms_json("train", &cams)).unwrap();
         for k in 0..cams.len() {
             image::RgbaImage::new(w as u32, h as u32).save(dir.join(format!("train/r_{k}.png"))).unwrap();

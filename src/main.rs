@@ -72,7 +72,7 @@ enum Command {
         /// The dataset folder to write.
         #[arg(long)]
         out: PathBuf,
-        /// Training views (a Fibonacci spiral over the upper hemisphere and a little below).
+        /// Training views (a Fibonacci spiral over the sphere's band above --lowest-z).
         #[arg(long, default_value_t = 100)]
         views: usize,
         /// Test views (the same spiral, turned).
@@ -84,6 +84,10 @@ enum Command {
         /// Distance of the cameras from the origin.
         #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
         radius: f32,
+        /// The lowest z of a camera's direction from the origin: the default is a little below the equator, -1
+        /// the whole sphere (so the views see the scene's underside too).
+        #[arg(long, default_value_t = dataset_job::LOWEST_Z, allow_negative_numbers = true)]
+        lowest_z: f64,
         /// Hydra-style overrides of the scene config.
         overrides: Vec<String>,
     },
@@ -131,7 +135,17 @@ fn run(cli: &Cli) -> Result<()> {
             trained::require_images(checkpoint, "nsr render")?;
             return images_job::render(checkpoint, transforms, out, size_flag(size)?);
         }
-        Some(Command::Dataset { config_name, config_dir, out, views, test_views, size, radius, overrides }) => {
+        Some(Command::Dataset {
+            config_name,
+            config_dir,
+            out,
+            views,
+            test_views,
+            size,
+            radius,
+            lowest_z,
+            overrides,
+        }) => {
             let (tree, source) = config::load_render(config_dir, config_name, overrides, "nsr dataset")?;
             let options = dataset_job::DatasetOptions {
                 out: out.clone(),
@@ -139,6 +153,7 @@ fn run(cli: &Cli) -> Result<()> {
                 test_views: *test_views,
                 size: size_flag(size)?,
                 radius: *radius,
+                lowest_z: *lowest_z,
             };
             return dataset_job::run(config::parse(tree, &source)?, &options);
         }

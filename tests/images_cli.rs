@@ -434,6 +434,8 @@ fn bad_flags_are_one_line_errors() {
     dataset(&["--size", "0", "0"], &["--size", "> 0"]);
     dataset(&["--radius", "0"], &["--radius", "> 0"]);
     dataset(&["--radius", "-2"], &["--radius", "> 0"]);
+    dataset(&["--lowest-z", "1"], &["--lowest-z", "[-1, 1)"]);
+    dataset(&["--lowest-z", "-1.5"], &["--lowest-z", "[-1, 1)"]);
     dataset(&["renderer.max_iters=0"], &["renderer.max_iters"]);
     dataset(&["implicit_function.sdf.radii.val=[1.0,-1.0]"], &["radii.val[1]", "> 0"]);
     fails_with(
