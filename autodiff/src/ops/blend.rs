@@ -57,11 +57,20 @@ impl<T: Real> Blend<T> {
                     let block = &src[level * r * f..(level + 1) * r * f];
                     let taps = (level * n + start) * k..(level * n + end) * k;
                     let (index, weight) = (&self.index[taps.clone()], &self.weight[taps]);
-                    for (j, (idx, w)) in index.chunks_exact(k).zip(weight.chunks_exact(k)).enumerate() {
-                        let acc = &mut o[(j * g + level) * f..][..f];
-                        for (&i, &w) in idx.iter().zip(w) {
-                            for (a, &v) in acc.iter_mut().zip(&block[i as usize * f..][..f]) {
-                                *a = *a + w * v;
+                    let (index, weight) = (index.chunks_exact(k), weight.chunks_exact(k));
+                    // A grid's usual widths with the width known at compile time (the same sums in the same
+                    // order, so the same bits as the generic loop).
+                    match f {
+                        2 => gather_rows::<T, 2>(block, index, weight, o, g, level),
+                        4 => gather_rows::<T, 4>(block, index, weight, o, g, level),
+                        _ => {
+                            for (j, (idx, w)) in index.zip(weight).enumerate() {
+                                let acc = &mut o[(j * g + level) * f..][..f];
+                                for (&i, &w) in idx.iter().zip(w) {
+                                    for (a, &v) in acc.iter_mut().zip(&block[i as usize * f..][..f]) {
+                                        *a = *a + w * v;
+                                    }
+                                }
                             }
                         }
                     }
@@ -89,17 +98,67 @@ impl<T: Real> Blend<T> {
                 let block = unsafe { std::slice::from_raw_parts_mut(dst.get().add(level * r * f), r * f) };
                 let taps = level * n * k..(level + 1) * n * k;
                 let (index, weight) = (&self.index[taps.clone()], &self.weight[taps]);
-                for (row, (idx, w)) in index.chunks_exact(k).zip(weight.chunks_exact(k)).enumerate() {
-                    let gr = &src[(row * g + level) * f..][..f];
-                    for (&i, &w) in idx.iter().zip(w) {
-                        for (a, &v) in block[i as usize * f..][..f].iter_mut().zip(gr) {
-                            *a = *a + w * v;
+                let (index, weight) = (index.chunks_exact(k), weight.chunks_exact(k));
+                match f {
+                    2 => scatter_rows::<T, 2>(src, index, weight, block, g, level),
+                    4 => scatter_rows::<T, 4>(src, index, weight, block, g, level),
+                    _ => {
+                        for (row, (idx, w)) in index.zip(weight).enumerate() {
+                            let gr = &src[(row * g + level) * f..][..f];
+                            for (&i, &w) in idx.iter().zip(w) {
+                                for (a, &v) in block[i as usize * f..][..f].iter_mut().zip(gr) {
+                                    *a = *a + w * v;
+                                }
+                            }
                         }
                     }
                 }
             }
         });
         table
+    }
+}
+
+/// [`Blend::gather`]'s rows of one group for a table `F` wide: output row `j`'s group `level` in `out` (rows of `G F`)
+/// is the weighted sum of its taps' rows of `block`.
+fn gather_rows<T: Real, const F: usize>(
+    block: &[T],
+    index: std::slice::ChunksExact<'_, u32>,
+    weight: std::slice::ChunksExact<'_, T>,
+    out: &mut [T],
+    groups: usize,
+    level: usize,
+) {
+    for (j, (idx, w)) in index.zip(weight).enumerate() {
+        let mut acc = [T::zero(); F];
+        for (&i, &w) in idx.iter().zip(w) {
+            let v: &[T; F] = block[i as usize * F..][..F].try_into().expect("F wide");
+            for q in 0..F {
+                acc[q] = acc[q] + w * v[q];
+            }
+        }
+        out[(j * groups + level) * F..][..F].copy_from_slice(&acc);
+    }
+}
+
+/// [`Blend::scatter`]'s rows of one group for a table `F` wide: each gradient row's group `level` (in `grad`, rows
+/// of `G F`) added to its taps' rows of `block`, weighted.
+fn scatter_rows<T: Real, const F: usize>(
+    grad: &[T],
+    index: std::slice::ChunksExact<'_, u32>,
+    weight: std::slice::ChunksExact<'_, T>,
+    block: &mut [T],
+    groups: usize,
+    level: usize,
+) {
+    for (row, (idx, w)) in index.zip(weight).enumerate() {
+        let g: &[T; F] = grad[(row * groups + level) * F..][..F].try_into().expect("F wide");
+        for (&i, &w) in idx.iter().zip(w) {
+            let a: &mut [T; F] = (&mut block[i as usize * F..][..F]).try_into().expect("F wide");
+            for q in 0..F {
+                a[q] = a[q] + w * g[q];
+            }
+        }
     }
 }
 
@@ -158,5 +217,53 @@ impl<T: Real> Var<T> {
             });
             vec![table, points]
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A blend of `G = 3` groups of `R = 16` rows, `K = 8` taps, `N = 37` output rows, from a fixed LCG.
+    fn blend() -> Blend<f64> {
+        let (g, k, r, n) = (3, 8, 16, 37);
+        let mut state = 7u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state >> 33
+        };
+        let index: Vec<u32> = (0..g * n * k).map(|_| (next() % r as u64) as u32).collect();
+        let weight = (0..g * n * k).map(|_| next() as f64 / (1u64 << 31) as f64 - 0.5).collect();
+        Blend { groups: g, taps: k, group_rows: r, index: index.into(), weight }
+    }
+
+    #[test]
+    fn gather_and_scatter_follow_their_definitions_at_every_width() {
+        // Widths 2 and 4 take the fixed-width loops, the others the generic one: each against the definition,
+        // summed over the taps in the same order, so to the bit.
+        let b = blend();
+        let (g, k, r, n) = (b.groups, b.taps, b.group_rows, b.rows());
+        let at = |level: usize, row: usize, t: usize| (level * n + row) * k + t;
+        for f in 1..=5 {
+            let table = Array2::from_shape_fn((g * r, f), |(i, q)| ((i * 31 + q * 7) % 11) as f64 * 0.25 - 1.0);
+            let out = b.gather(&table);
+            let grad = Array2::from_shape_fn((n, g * f), |(i, c)| ((i * 13 + c * 5) % 9) as f64 * 0.5 - 2.0);
+            let adjoint = b.scatter(&grad);
+            let mut expected = Array2::<f64>::zeros((g * r, f));
+            for level in 0..g {
+                for row in 0..n {
+                    for q in 0..f {
+                        let mut sum = 0.0;
+                        for t in 0..k {
+                            let (i, w) = (b.index[at(level, row, t)] as usize, b.weight[at(level, row, t)]);
+                            sum += w * table[[level * r + i, q]];
+                            expected[[level * r + i, q]] += w * grad[[row, level * f + q]];
+                        }
+                        assert_eq!(out[[row, level * f + q]], sum, "gather, width {f}");
+                    }
+                }
+            }
+            assert_eq!(adjoint, expected, "scatter, width {f}");
+        }
     }
 }
