@@ -63,15 +63,7 @@ pub(crate) fn cone(c: &CappedCone, o: Vec3d, d: Vec3d) -> Span {
     let a = d.x * d.x + d.y * d.y - grows * grows;
     let b = o.x * d.x + o.y * d.y - grows * rim;
     let cc = o.x * o.x + o.y * o.y - rim * rim;
-    let rim_positive = if grows > 0.0 {
-        Span { enter: -rim / grows, exit: f64::INFINITY }
-    } else if grows < 0.0 {
-        Span { enter: f64::NEG_INFINITY, exit: -rim / grows }
-    } else if rim >= 0.0 {
-        Span::ALL
-    } else {
-        Span::EMPTY
-    };
+    let rim_positive = Span::slab(rim, grows, 0.0, f64::INFINITY);
     let nappe = if a < 0.0 {
         let (lo, hi) = roots(a, b, cc, (b * b - a * cc).max(0.0)).unwrap_or((f64::NAN, f64::NAN));
         if grows > 0.0 { Span { enter: hi, exit: f64::INFINITY } } else { Span { enter: f64::NEG_INFINITY, exit: lo } }

@@ -55,16 +55,8 @@ impl Span {
     pub fn quadric(a: f64, b: f64, c: f64) -> Span {
         debug_assert!(a >= 0.0 || a.is_nan(), "quadric: a = {a} < 0 is no solid's span");
         if a == 0.0 {
-            let root = -c / (2.0 * b);
-            return if b < 0.0 {
-                Span { enter: root, exit: f64::INFINITY }
-            } else if b > 0.0 {
-                Span { enter: f64::NEG_INFINITY, exit: root }
-            } else if c <= 0.0 {
-                Span::ALL
-            } else {
-                Span::EMPTY
-            };
+            // `2 b t + c <= 0`: a half-line, or the whole line or none when `b = 0`.
+            return Span::slab(c, 2.0 * b, f64::NEG_INFINITY, 0.0);
         }
         match roots(a, b, c, b * b - a * c) {
             Some((lo, hi)) => Span { enter: lo, exit: hi },
