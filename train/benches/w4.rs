@@ -8,19 +8,20 @@
 //! `w4/volsdf_step` is the default, which evaluates only the samples whose density matters; `w4/render_view_128`
 //! renders a held-out view without gradients (empty space skipped, early termination). `$NSR_W4_CHECKPOINT` names
 //! an image-training checkpoint to measure from instead of the pretrained sphere (a model part-way through
-//! training keeps a different number of samples).
+//! training keeps a different number of samples): its run's optimiser takes the warm-up steps, and the view is
+//! rendered from the checkpoint's own weights, as `nsr render` renders it.
 //!
 //! `cargo bench -p nsr-train --bench w4`
 
 mod common;
 
-use common::{lego_config, time_steps};
+use common::{continue_run, lego_config, restore, snapshot, time_steps};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::optim::Adam;
 use nsr_render::volume::render_image;
 use nsr_train::RunRng;
-use nsr_train::checkpoint::{load_checkpoint, load_params};
+use nsr_train::checkpoint::load_checkpoint;
 use nsr_train::driver::Task;
 use nsr_train::images::{ImagesConfig, ImagesTask};
 use rand::SeedableRng;
@@ -30,27 +31,34 @@ use std::time::Duration;
 /// Pretraining steps before the timing: the course's.
 const PRETRAIN: usize = 1000;
 
-/// The task after pretraining and warm-up, with its optimiser and generator.
-fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
+/// The task after pretraining (or from the checkpoint, with its run's optimiser) and warm-up, with its optimiser
+/// and generator, and the weights to render: the checkpoint's own, else those after the warm-up.
+fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f32>>) {
     let mut rng = RunRng::seed_from_u64(cfg.seed);
     let out = std::env::temp_dir().join(format!("nsr-w4-{}", std::process::id()));
     let mut task = ImagesTask::new(cfg, &out, &mut rng).expect("the volsdf task");
-    if let Some(path) = std::env::var_os("NSR_W4_CHECKPOINT") {
-        let ckpt = load_checkpoint(std::path::Path::new(&path)).expect("NSR_W4_CHECKPOINT loads");
-        load_params(task.params_mut(), &ckpt.weights, std::path::Path::new(&path)).expect("the volsdf networks");
-    } else {
-        let mut pre = Adam::new(cfg.training.lr);
-        for _ in 0..PRETRAIN {
-            task.pretrain_step(&mut rng);
-            pre.step(task.params_mut());
+    let mut adam = match std::env::var_os("NSR_W4_CHECKPOINT") {
+        Some(path) => {
+            let path = std::path::PathBuf::from(path);
+            let ckpt = load_checkpoint(&path).expect("NSR_W4_CHECKPOINT loads");
+            continue_run(&mut task, &ckpt, &path, cfg.training.lr)
         }
-    }
-    let mut adam = Adam::new(cfg.training.lr);
+        None => {
+            let mut pre = Adam::new(cfg.training.lr);
+            for _ in 0..PRETRAIN {
+                task.pretrain_step(&mut rng);
+                pre.step(task.params_mut());
+            }
+            Adam::new(cfg.training.lr)
+        }
+    };
+    let checkpoint = std::env::var_os("NSR_W4_CHECKPOINT").is_some().then(|| snapshot(&task));
     for _ in 0..3 {
         task.step(0, &mut rng);
         adam.step(task.params_mut());
     }
-    (task, adam, rng)
+    let render = checkpoint.unwrap_or_else(|| snapshot(&task));
+    (task, adam, rng, render)
 }
 
 fn w4(c: &mut Criterion) {
@@ -59,10 +67,11 @@ fn w4(c: &mut Criterion) {
     for (name, skip) in [("volsdf_step_plain", false), ("volsdf_step", true)] {
         let Some(mut cfg) = lego_config("w4", "volsdf") else { return };
         cfg.sampler.skip_empty = skip;
-        let (mut task, mut adam, mut rng) = warmed(&cfg);
-        let start: Vec<Array2<f32>> = task.params().iter().map(|p| p.value().clone()).collect();
+        let (mut task, mut adam, mut rng, render) = warmed(&cfg);
+        let start = snapshot(&task);
         g.bench_function(name, |b| time_steps(b, &mut task, &mut adam, &mut rng, &start, 0));
         if skip {
+            restore(&mut task, &render);
             let field = task.frozen();
             let view = &task.data().held_out_views()[0];
             let settings = task.settings();

@@ -3,19 +3,20 @@
 //! from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a step's cost follows the geometry, and
 //! a fresh network's thick shell keeps several times the samples of a trained one), timed with that run's own
 //! config (its density, sampler and renderer), else after 200 steps from the geometric initialisation of the
-//! shipped config. Every timed step starts from the same weights (restored outside the timing).
+//! shipped config. Every timed step starts from the same weights (restored outside the timing); the view is rendered
+//! from the checkpoint's own weights, as `nsr render` renders it.
 //!
 //! `cargo bench -p nsr-train --bench w5`
 
 mod common;
 
-use common::{lego_config, time_steps};
+use common::{continue_run, lego_config, restore, snapshot, time_steps};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::optim::Adam;
 use nsr_render::volume::render_image;
 use nsr_train::RunRng;
-use nsr_train::checkpoint::{load_checkpoint, load_params};
+use nsr_train::checkpoint::load_checkpoint;
 use nsr_train::driver::Task;
 use nsr_train::images::{ImagesConfig, ImagesData, ImagesTask, SavedImages};
 use rand::SeedableRng;
@@ -29,8 +30,10 @@ const WARM_UP: u64 = 200;
 const TRAINED: u64 = 1 << 40;
 
 /// The task from the checkpoint (with its run's config, reading the data from `shipped`'s directory) or after the
-/// warm-up of the shipped config, with its optimiser and generator.
-fn warmed(shipped: ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
+/// warm-up of the shipped config, with its optimiser and generator, and the weights to render: the checkpoint's own,
+/// else those after the warm-up. A checkpoint's run continues with its own optimiser ([`continue_run`]) for the
+/// few warm-up steps that settle the sample-sized batches.
+fn warmed(shipped: ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f32>>) {
     let out = std::env::temp_dir().join(format!("nsr-w5-{}", std::process::id()));
     let checkpoint = std::env::var_os("NSR_W5_CHECKPOINT").map(|path| {
         let path = std::path::PathBuf::from(path);
@@ -47,28 +50,27 @@ fn warmed(shipped: ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng) {
     };
     let mut rng = RunRng::seed_from_u64(cfg.seed);
     let mut task = ImagesTask::new(&cfg, &out, &mut rng).expect("the volsdf_fast task");
-    let mut adam = Adam::new(cfg.training.lr);
-    let warm_up = match &checkpoint {
-        Some((path, ckpt, _)) => {
-            load_params(task.params_mut(), &ckpt.weights, path).expect("volsdf_fast networks");
-            3
-        }
-        None => WARM_UP,
+    let (mut adam, warm_up) = match &checkpoint {
+        Some((path, ckpt, _)) => (continue_run(&mut task, ckpt, path, cfg.training.lr), 3),
+        None => (Adam::new(cfg.training.lr), WARM_UP),
     };
+    let trained = snapshot(&task);
     for k in 0..warm_up {
         task.step(k, &mut rng);
         adam.step(task.params_mut());
     }
-    (task, adam, rng)
+    let render = if checkpoint.is_some() { trained } else { snapshot(&task) };
+    (task, adam, rng, render)
 }
 
 fn w5(c: &mut Criterion) {
     let Some(cfg) = lego_config("w5", "volsdf_fast") else { return };
     let mut g = c.benchmark_group("w5");
     g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(2));
-    let (mut task, mut adam, mut rng) = warmed(cfg);
-    let start: Vec<Array2<f32>> = task.params().iter().map(|p| p.value().clone()).collect();
+    let (mut task, mut adam, mut rng, render) = warmed(cfg);
+    let start = snapshot(&task);
     g.bench_function("volsdf_fast_step", |b| time_steps(b, &mut task, &mut adam, &mut rng, &start, TRAINED));
+    restore(&mut task, &render);
     let field = task.frozen();
     let view = &task.data().held_out_views()[0];
     let settings = task.settings();

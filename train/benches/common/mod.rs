@@ -5,10 +5,11 @@ use criterion::Bencher;
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::optim::Adam;
 use nsr_train::RunRng;
+use nsr_train::checkpoint::{Checkpoint, load_params, restore_adam};
 use nsr_train::driver::Task;
 use nsr_train::images::{ImagesConfig, ImagesTask};
 use std::hint::black_box;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// The shipped config `name` reading the lego from `$NSR_DATA` (else `../shared/data`); none, with a message,
@@ -41,9 +42,7 @@ pub fn time_steps(
     b.iter_custom(|iters| {
         let mut total = Duration::ZERO;
         for _ in 0..iters {
-            for (p, v) in task.params_mut().iter_mut().zip(start) {
-                p.value_mut().assign(v);
-            }
+            restore(task, start);
             let t = Instant::now();
             black_box(task.step(steps, rng));
             adam.step(task.params_mut());
@@ -51,4 +50,27 @@ pub fn time_steps(
         }
         total
     })
+}
+
+/// Loads `ckpt`'s weights (read from `path`) into `task` and returns the run's optimiser as it stood there, so
+/// warm-up steps from a checkpoint move the weights as the run's next steps would. (A fresh Adam's first steps
+/// move every weight by about the learning rate: from a trained model, a different and thicker surface.)
+pub fn continue_run(task: &mut ImagesTask, ckpt: &Checkpoint, path: &Path, lr: f32) -> Adam<f32> {
+    load_params(task.params_mut(), &ckpt.weights, path).expect("the checkpoint's networks fit the task");
+    match &ckpt.training {
+        Some(t) => restore_adam(&t.adam, &t.moments, task.params(), path).expect("the run's optimiser state"),
+        None => Adam::new(lr),
+    }
+}
+
+/// The task's parameter values.
+pub fn snapshot(task: &ImagesTask) -> Vec<Array2<f32>> {
+    task.params().iter().map(|p| p.value().clone()).collect()
+}
+
+/// Sets the task's parameters to `values` (a [`snapshot`]).
+pub fn restore(task: &mut ImagesTask, values: &[Array2<f32>]) {
+    for (p, v) in task.params_mut().iter_mut().zip(values) {
+        p.value_mut().assign(v);
+    }
 }
