@@ -17,7 +17,9 @@ renderer:
   type: volume_sdf
   chunk_size: 32768
   white_background: false
-  alpha: 20.0
+  # A dense interior: the light stops within a few samples of the zero level set, so the colour is learned at the
+  # surface (10 minutes on the lego: 27.4 dB against 26.0 at alpha 20; see docs/benchmarks.md).
+  alpha: 100.0
   beta: 0.05
   learn_beta: true
   beta_min: 1.0e-3

@@ -21,7 +21,10 @@ pub struct VolumeSettings {
     /// better.
     pub chunk_size: usize,
     /// Samples per ray evaluated per field call in images (`renderer.group_size`): rays that became opaque are
-    /// dropped between groups.
+    /// dropped between groups, so a ray evaluates up to a group's worth past the point where it stopped mattering,
+    /// and every group is a round of calls. 16: on a trained `volsdf_fast` lego (alpha 100) groups of 32 evaluated
+    /// 281k samples a 128 x 128 view, 68k of them past termination, and 16 evaluated 239k in 0.86x the time; 8
+    /// evaluated 226k in twice the rounds, no faster (docs/benchmarks.md).
     pub group_size: usize,
     /// A ray whose transmittance falls below this stops sampling (`renderer.termination_threshold`); what it
     /// would still have gathered is at most this much weight. 0 never stops early.
@@ -40,7 +43,7 @@ impl Default for VolumeSettings {
             min_depth: 2.0,
             max_depth: 6.0,
             chunk_size: 32768,
-            group_size: 32,
+            group_size: 16,
             termination: 1e-4,
             background: [0.0; 3],
             density: DensityKind::VolSdf { alpha: 10.0, beta: 0.05 },
