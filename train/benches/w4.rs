@@ -37,11 +37,13 @@ fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f32>
     let mut rng = RunRng::seed_from_u64(cfg.seed);
     let out = std::env::temp_dir().join(format!("nsr-w4-{}", std::process::id()));
     let mut task = ImagesTask::new(cfg, &out, &mut rng).expect("the volsdf task");
-    let mut adam = match std::env::var_os("NSR_W4_CHECKPOINT") {
+    // From a checkpoint, its own weights, kept for the render.
+    let (mut adam, trained) = match std::env::var_os("NSR_W4_CHECKPOINT") {
         Some(path) => {
             let path = std::path::PathBuf::from(path);
             let ckpt = load_checkpoint(&path).expect("NSR_W4_CHECKPOINT loads");
-            continue_run(&mut task, &ckpt, &path, cfg.training.lr)
+            let adam = continue_run(&mut task, &ckpt, &path, cfg.training.lr);
+            (adam, Some(snapshot(&task)))
         }
         None => {
             let mut pre = Adam::new(cfg.training.lr);
@@ -49,15 +51,14 @@ fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f32>
                 task.pretrain_step(&mut rng);
                 pre.step(task.params_mut());
             }
-            Adam::new(cfg.training.lr)
+            (Adam::new(cfg.training.lr), None)
         }
     };
-    let checkpoint = std::env::var_os("NSR_W4_CHECKPOINT").is_some().then(|| snapshot(&task));
     for _ in 0..3 {
         task.step(0, &mut rng);
         adam.step(task.params_mut());
     }
-    let render = checkpoint.unwrap_or_else(|| snapshot(&task));
+    let render = trained.unwrap_or_else(|| snapshot(&task));
     (task, adam, rng, render)
 }
 

@@ -50,16 +50,19 @@ fn warmed(shipped: ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f
     };
     let mut rng = RunRng::seed_from_u64(cfg.seed);
     let mut task = ImagesTask::new(&cfg, &out, &mut rng).expect("the volsdf_fast task");
-    let (mut adam, warm_up) = match &checkpoint {
-        Some((path, ckpt, _)) => (continue_run(&mut task, ckpt, path, cfg.training.lr), 3),
-        None => (Adam::new(cfg.training.lr), WARM_UP),
+    // The checkpoint's own weights, kept for the render.
+    let (mut adam, warm_up, trained) = match &checkpoint {
+        Some((path, ckpt, _)) => {
+            let adam = continue_run(&mut task, ckpt, path, cfg.training.lr);
+            (adam, 3, Some(snapshot(&task)))
+        }
+        None => (Adam::new(cfg.training.lr), WARM_UP, None),
     };
-    let trained = snapshot(&task);
     for k in 0..warm_up {
         task.step(k, &mut rng);
         adam.step(task.params_mut());
     }
-    let render = if checkpoint.is_some() { trained } else { snapshot(&task) };
+    let render = trained.unwrap_or_else(|| snapshot(&task));
     (task, adam, rng, render)
 }
 
