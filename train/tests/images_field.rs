@@ -110,6 +110,19 @@ fn frozen_equals_tape(net: &RadianceNetwork) {
     }
     let frozen = FrozenField::new(net, Aabb::new(Vec3::repeat(-2.0), Vec3::repeat(2.0)), None);
     let fast = frozen.eval_values(points.clone(), dirs.clone());
+    // Colour asked for at some rows only (runs of directions cut anywhere): the same geometry, handed over before
+    // any colour, and the same colours at those rows.
+    let pick: Vec<bool> = (0..300).map(|_| rng.random_bool(0.4)).collect();
+    let mut handed = None;
+    let some = frozen.eval_values_where(points.clone(), dirs.clone(), &mut |g| {
+        handed = Some(g.clone());
+        pick.clone()
+    });
+    assert_eq!(handed.as_ref(), Some(&fast.geometry), "the geometry handed over");
+    assert_eq!(some.geometry, fast.geometry);
+    for (k, _) in pick.iter().enumerate().filter(|(_, p)| **p) {
+        assert_eq!(some.colour.row(k), fast.colour.row(k), "row {k}");
+    }
     let tape = Tape::<f32>::new();
     let w = net.params.leaves(&tape);
     let slow = TapeField { net, w: &w }.eval(&tape.constant(points), &tape.constant(dirs));

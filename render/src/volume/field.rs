@@ -49,6 +49,21 @@ pub trait RadianceField<T: Real> {
         })
     }
 
+    /// [`RadianceField::eval_values`] where only some rows' colours are needed: `needs_colour` is handed the
+    /// geometry (`N x 1`) and says which rows' colours the caller will read; the others may hold any finite value.
+    /// The image renderer needs no colour where a sample's weight is negligible, and a field whose colour comes
+    /// from a head of its own can then run that head on the rows asked for only. The default evaluates everything.
+    fn eval_values_where(
+        &self,
+        points: Array2<T>,
+        dirs: Array2<T>,
+        needs_colour: &mut dyn FnMut(&Array2<T>) -> Vec<bool>,
+    ) -> FieldValues<T> {
+        let values = self.eval_values(points, dirs);
+        needs_colour(&values.geometry);
+        values
+    }
+
     /// A box outside which the field has no density worth rendering: the image renderer gives rays that miss it
     /// the background without evaluating the field. The default, an infinite box, skips nothing.
     fn bounds(&self) -> Aabb {
@@ -79,6 +94,14 @@ impl<T: Real, F: RadianceField<T> + ?Sized> RadianceField<T> for &F {
     }
     fn eval_values(&self, points: Array2<T>, dirs: Array2<T>) -> FieldValues<T> {
         (**self).eval_values(points, dirs)
+    }
+    fn eval_values_where(
+        &self,
+        points: Array2<T>,
+        dirs: Array2<T>,
+        needs_colour: &mut dyn FnMut(&Array2<T>) -> Vec<bool>,
+    ) -> FieldValues<T> {
+        (**self).eval_values_where(points, dirs, needs_colour)
     }
     fn bounds(&self) -> Aabb {
         (**self).bounds()

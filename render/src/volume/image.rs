@@ -19,6 +19,13 @@
 //!    group (**early termination**). Its remaining weight, at most the threshold, goes to the background as if
 //!    the rest of the ray were empty, so colour, opacity and normal differ from the full render by at most the
 //!    threshold (times `max |c - bg|` for colour, `max_depth` for depth).
+//!    Within a group, **colour is evaluated only where a sample's weight matters**: the field is handed the
+//!    group's geometry first ([`RadianceField::eval_values_where`]) and runs its colour head only for the samples
+//!    that matter: the others, reached with transmittance below the threshold or weighing so little that all a
+//!    ray leaves out this way stays within the threshold, take the background's colour. So colour differs from
+//!    the full render by at most twice the threshold (times `max |c - bg|`); opacity, depth and normals are as in
+//!    3. About half the samples of a trained lego view weigh next to nothing (under the density's margin in
+//!    front of the surface), so half the colour head's work goes.
 //! 4. With `sampler.n_importance > 0` that march is the coarse pass; its weights place the fine samples
 //!    ([`importance`](super::importance), deterministic quantiles) and the merged samples are marched again.
 //!
@@ -36,7 +43,7 @@ use super::sampler::RaySamples;
 use super::settings::VolumeSettings;
 use crate::{Camera, Ray};
 use nsr_autodiff::Tape;
-use nsr_autodiff::ndarray::{Array2, s};
+use nsr_autodiff::ndarray::{Array2, ArrayView2, s};
 use nsr_sdf::{Aabb, Vec3};
 use rayon::prelude::*;
 
@@ -138,12 +145,16 @@ fn render_chunk<F: RadianceField<f32> + ?Sized>(
     let (near, far) = (settings.min_depth, settings.max_depth);
     let active: Vec<usize> = (0..rays.len()).filter(|&k| meets(bounds, &rays[k], near, far)).collect();
     let live: Vec<Ray> = active.iter().map(|&k| rays[k]).collect();
-    let mut samples = settings.stratified().centres(live.len());
-    if settings.n_importance > 0 && !live.is_empty() {
-        let coarse = march(field, &live, &samples, settings, false, true);
-        samples = importance(&samples, &coarse.weights, settings.n_importance, near, far, None);
-    }
-    let marched = march(field, &live, &samples, settings, out.normal.is_some(), false);
+    // Every ray has the same bin centres: one row, broadcast to all of them.
+    let centres = settings.stratified().centres(1);
+    let shared = Depths::of(&centres, live.len());
+    let fine = (settings.n_importance > 0 && !live.is_empty()).then(|| {
+        let coarse = march(field, &live, shared, settings, false, true);
+        let every = RaySamples { t: shared.t.to_owned(), delta: shared.delta.to_owned() };
+        importance(&every, &coarse.weights, settings.n_importance, near, far, None)
+    });
+    let depths = fine.as_ref().map_or(shared, |fine| Depths::of(fine, live.len()));
+    let marched = march(field, &live, depths, settings, out.normal.is_some(), false);
     out.colour.fill(bg);
     out.depth.fill(0.0);
     out.opacity.fill(0.0);
@@ -172,6 +183,23 @@ fn meets(bounds: &Aabb, ray: &Ray, near: f32, far: f32) -> bool {
     }
     let inv = ray.dir.map(|d| 1.0 / d);
     bounds.ray_interval(ray.origin, inv).is_some_and(|(t0, t1)| t0 <= far && t1 >= near)
+}
+
+/// The depths and intervals of the rays' samples, `R x S`: a view of [`RaySamples`], whose single row stands
+/// for every ray when they all share it.
+#[derive(Clone, Copy)]
+struct Depths<'a> {
+    t: ArrayView2<'a, f32>,
+    delta: ArrayView2<'a, f32>,
+}
+
+impl<'a> Depths<'a> {
+    /// `samples` for `rays` rays: its rows, or its one row for all.
+    fn of(samples: &'a RaySamples, rays: usize) -> Self {
+        let shape = (rays, samples.per_ray());
+        let all = |a: &'a Array2<f32>| a.broadcast(shape).expect("one row or one per ray");
+        Self { t: all(&samples.t), delta: all(&samples.delta) }
+    }
 }
 
 /// Running sums of a march, per ray (colour without the background).
@@ -215,11 +243,13 @@ impl Moments {
 /// A group is each live ray's next `group_size` samples that the field's [`RadianceField::clearance`] does not
 /// skip (contiguous for a density with lookahead, which needs its neighbours and so skips nothing), followed by
 /// the lookahead samples; rays that skip differently get groups of different lengths, padded to one width with
-/// entries that add nothing (zero interval, the last real entry's geometry).
+/// entries that add nothing (zero interval, the last real entry's geometry). The field computes colour only for
+/// the samples whose weight matters ([`colour_needed`]; none in the coarse pass, `keep_weights`, which keeps the
+/// weights to place the fine samples).
 fn march<F: RadianceField<f32> + ?Sized>(
     field: &F,
     rays: &[Ray],
-    samples: &RaySamples,
+    samples: Depths<'_>,
     settings: &VolumeSettings,
     normals: bool,
     keep_weights: bool,
@@ -238,6 +268,8 @@ fn march<F: RadianceField<f32> + ?Sized>(
     let lookahead = Density::<f32>::lookahead(density);
     let (group, width) = (settings.group_size, settings.group_size + lookahead);
     let mut next = vec![0usize; r];
+    // Per ray, the weight given the background's colour so far (see `colour_needed`).
+    let mut skipped = vec![0.0f32; r];
     let mut alive: Vec<usize> = if per_ray > 0 { (0..r).collect() } else { Vec::new() };
     while !alive.is_empty() {
         let n = alive.len();
@@ -285,36 +317,64 @@ fn march<F: RadianceField<f32> + ?Sized>(
             }
         }
         let sample_normals = if normals { field.normals(&points) } else { None };
-        let values = field.eval_values(points, dirs);
-        assert_eq!(values.geometry.dim(), (total, 1), "a field returns one geometry value per point");
         // Padded to `n x width`: a pad entry has no interval and repeats the geometry before it, so it adds no
         // optical depth under any density (a lookahead density differences it with its neighbour: 0).
-        let (mut geometry, mut delta, mut t) =
-            (Array2::zeros((n, width)), Array2::zeros((n, width)), Array2::zeros((n, width)));
+        let mut t = Array2::zeros((n, width));
+        let mut tau = Array2::zeros((0, 0));
+        let mut needed = Vec::new();
+        let values = field.eval_values_where(points, dirs, &mut |values: &Array2<f32>| {
+            let (mut geometry, mut delta) = (Array2::zeros((n, width)), Array2::zeros((n, width)));
+            assert_eq!(values.dim(), (total, 1), "a field returns one geometry value per point");
+            for (a, (&ray, &(from, _, end))) in alive.iter().zip(&spans).enumerate() {
+                let mut last = 0.0;
+                for j in 0..width {
+                    let k = from + j;
+                    if k < end {
+                        let i = picked[k];
+                        last = values[[k, 0]];
+                        (delta[[a, j]], t[[a, j]]) = (samples.delta[[ray, i]], samples.t[[ray, i]]);
+                    }
+                    geometry[[a, j]] = last;
+                }
+            }
+            let tape = Tape::<f32>::new();
+            tau = density.optical_depth(&tape.constant(geometry), &tape.constant(delta)).value().clone();
+            // The lookahead samples only complete the group's last interval; theirs belong to the next group.
+            for (a, &(_, count, _)) in spans.iter().enumerate() {
+                tau.slice_mut(s![a, count..]).fill(0.0);
+            }
+            needed = if keep_weights {
+                vec![false; total] // the coarse pass places samples by their weights alone
+            } else {
+                let t_in = alive.iter().map(|&ray| m.transmittance[ray]);
+                let mut budget: Vec<f32> = alive.iter().map(|&ray| skipped[ray]).collect();
+                let needed = colour_needed(&tau, &spans, t_in, &mut budget, settings.termination);
+                for (&ray, b) in alive.iter().zip(budget) {
+                    skipped[ray] = b;
+                }
+                needed
+            };
+            needed.clone()
+        });
+        assert_eq!(values.colour.dim(), (total, 3), "a field returns one colour per point");
         let mut colour = Array2::zeros((n * width, 3));
         let mut normal = sample_normals.as_ref().map(|_| Array2::zeros((n * width, 3)));
-        for (a, (&ray, &(from, _, end))) in alive.iter().zip(&spans).enumerate() {
-            let mut last = 0.0;
-            for j in 0..width {
-                let k = from + j;
-                if k < end {
-                    let i = picked[k];
-                    last = values.geometry[[k, 0]];
-                    (delta[[a, j]], t[[a, j]]) = (samples.delta[[ray, i]], samples.t[[ray, i]]);
-                    colour.row_mut(a * width + j).assign(&values.colour.row(k));
-                    if let (Some(out), Some(sn)) = (&mut normal, &sample_normals) {
-                        out.row_mut(a * width + j).assign(&sn.row(k));
+        for (a, &(from, _, end)) in spans.iter().enumerate() {
+            for (k, &need) in (from..end).zip(&needed[from..end]) {
+                let row = a * width + k - from;
+                if need {
+                    colour.row_mut(row).assign(&values.colour.row(k));
+                } else {
+                    for (c, &bg) in settings.background.iter().enumerate() {
+                        colour[[row, c]] = bg;
                     }
                 }
-                geometry[[a, j]] = last;
+                if let (Some(out), Some(sn)) = (&mut normal, &sample_normals) {
+                    out.row_mut(row).assign(&sn.row(k));
+                }
             }
         }
         let tape = Tape::<f32>::new();
-        let mut tau = density.optical_depth(&tape.constant(geometry), &tape.constant(delta)).value().clone();
-        // The lookahead samples only complete the group's last interval; theirs belong to the next group.
-        for (a, &(_, count, _)) in spans.iter().enumerate() {
-            tau.slice_mut(s![a, count..]).fill(0.0);
-        }
         let normal_var = normal.map(|a| tape.constant(a));
         let c =
             composite(&tape.constant(tau), &tape.constant(colour), &tape.constant(t), [0.0; 3], normal_var.as_ref());
@@ -343,4 +403,35 @@ fn march<F: RadianceField<f32> + ?Sized>(
         alive.retain(|&ray| m.transmittance[ray] >= settings.termination && next[ray] < per_ray);
     }
     m
+}
+
+/// Which of a group's picked samples need their colour (in the order of `picked`), and the colour budget of each
+/// ray: a sample is given the background's colour instead when its ray reaches it with a transmittance below
+/// `termination` (what early termination leaves out too), or while the weights so given stay within
+/// `termination` in all (`skipped`, per live ray, carried from group to group). A ray's colour then differs from
+/// evaluating every colour by at most twice the threshold (times `max |c - bg|`). Most of the samples a render
+/// evaluates weigh next to nothing (in front of the surface, under the density's margin), so this leaves out
+/// most colours while the error bound stays that of early termination's.
+fn colour_needed(
+    tau: &Array2<f32>,
+    spans: &[(usize, usize, usize)],
+    t_in: impl Iterator<Item = f32>,
+    skipped: &mut [f32],
+    termination: f32,
+) -> Vec<bool> {
+    let mut needed = vec![false; spans.last().map_or(0, |span| span.2)];
+    for (((a, &(from, count, _)), t_in), skipped) in spans.iter().enumerate().zip(t_in).zip(skipped) {
+        let mut trans = t_in;
+        for j in 0..count {
+            let absorbed = -(-tau[[a, j]]).exp_m1();
+            let w = trans * absorbed;
+            let spare = termination > 0.0 && (trans < termination || *skipped + w <= termination);
+            if spare && trans >= termination {
+                *skipped += w;
+            }
+            needed[from + j] = !spare;
+            trans *= 1.0 - absorbed;
+        }
+    }
+    needed
 }

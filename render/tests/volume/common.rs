@@ -91,3 +91,52 @@ pub fn camera_rays(focal: f32) -> Vec<Ray> {
     let cam = nsr_render::Camera::look_at(Vec3::new(0.0, -4.0, 0.5), Vec3::zeros(), Vec3::z(), focal, 16, 16).unwrap();
     (0..16).flat_map(|j| (0..16).map(move |i| cam.ray(i, j))).collect()
 }
+
+/// `inner` with colours only where the renderer asks for them ([`RadianceField::eval_values_where`]): the others
+/// are NaN, so a render that read one would show it. Counts the points evaluated and the colours asked for.
+pub struct ColourOnDemand<F> {
+    pub inner: F,
+    points: AtomicUsize,
+    colours: AtomicUsize,
+}
+
+impl<F> ColourOnDemand<F> {
+    pub fn new(inner: F) -> Self {
+        Self { inner, points: AtomicUsize::new(0), colours: AtomicUsize::new(0) }
+    }
+    /// Points evaluated and colours asked for since the last call.
+    pub fn take(&self) -> (usize, usize) {
+        (self.points.swap(0, Ordering::Relaxed), self.colours.swap(0, Ordering::Relaxed))
+    }
+}
+
+impl<F: RadianceField<f32>> RadianceField<f32> for ColourOnDemand<F> {
+    fn eval(&self, points: &Var<f32>, dirs: &Var<f32>) -> FieldOutput<f32> {
+        self.inner.eval(points, dirs)
+    }
+    fn eval_values_where(
+        &self,
+        points: Array2<f32>,
+        dirs: Array2<f32>,
+        needs_colour: &mut dyn FnMut(&Array2<f32>) -> Vec<bool>,
+    ) -> FieldValues<f32> {
+        let mut values = self.inner.eval_values(points, dirs);
+        let needed = needs_colour(&values.geometry);
+        assert_eq!(needed.len(), values.geometry.nrows(), "one answer a point");
+        self.points.fetch_add(needed.len(), Ordering::Relaxed);
+        self.colours.fetch_add(needed.iter().filter(|&&c| c).count(), Ordering::Relaxed);
+        for (mut row, _) in values.colour.outer_iter_mut().zip(&needed).filter(|(_, c)| !**c) {
+            row.fill(f32::NAN);
+        }
+        values
+    }
+    fn bounds(&self) -> Aabb {
+        self.inner.bounds()
+    }
+    fn clearance(&self, p: Vec3) -> f32 {
+        self.inner.clearance(p)
+    }
+    fn normals(&self, points: &Array2<f32>) -> Option<Array2<f32>> {
+        self.inner.normals(points)
+    }
+}

@@ -144,8 +144,10 @@ fn early_termination_stays_within_the_threshold_and_evaluates_less() {
             let cut = render_rays(&field, &rays, &set);
             let count = field.take();
             // A ray stops once T < threshold; the weight it would still have gathered is T minus what is left
-            // at the end, <= threshold, and goes to the background instead: colours (in [0, 1]) move by at most
-            // threshold max |c - bg| <= threshold, depth by threshold far, opacity and normals by threshold; plus
+            // at the end, <= threshold, and goes to the background instead: depth moves by at most threshold far,
+            // opacity and normals by threshold. Colour also gives the background's to the samples whose colour it
+            // leaves out (at most threshold of a ray's weight in all), so colours (in [0, 1]) move by at most
+            // 2 threshold max |c - bg| <= 2 threshold; plus
             // the rounding of the dropped groups' additions: the groups both renders evaluate are computed row by
             // row, identically, so a few f32 ulps of values <= 6 (1e-6, 1e-5 for depth).
             let th = threshold as f64;
@@ -155,10 +157,13 @@ fn early_termination_stays_within_the_threshold_and_evaluates_less() {
                 let dd = (cut.depth[k] - full.depth[k]).abs() as f64;
                 let dopa = (cut.opacity[k] - full.opacity[k]).abs() as f64;
                 let dn = (cut.normal.as_ref().unwrap()[k] - full.normal.as_ref().unwrap()[k]).amax() as f64;
-                assert!(dc <= th + 1e-6 && dd <= th * FAR as f64 + 1e-5, "{kind:?} {threshold} ray {k}: {dc} {dd}");
+                assert!(
+                    dc <= 2.0 * th + 1e-6 && dd <= th * FAR as f64 + 1e-5,
+                    "{kind:?} {threshold} ray {k}: {dc} {dd}"
+                );
                 assert!(dopa <= th + 1e-6 && dn <= th + 1e-6, "{kind:?} {threshold} ray {k}: {dopa} {dn}");
                 worst = [
-                    worst[0].max(dc / th),
+                    worst[0].max(dc / (2.0 * th)),
                     worst[1].max(dd / (th * 6.0)),
                     worst[2].max(dopa / th),
                     worst[3].max(dn / th),
@@ -178,6 +183,32 @@ fn early_termination_stays_within_the_threshold_and_evaluates_less() {
             assert!(count <= full_count);
             if !matches!(kind, DensityKind::NeusNaive { .. }) {
                 assert!(count < full_count, "{kind:?}: early termination saved nothing");
+            }
+        }
+    }
+}
+
+#[test]
+fn colour_is_asked_for_only_where_a_sample_weighs_and_never_read_elsewhere() {
+    let rays = camera_rays(3.0);
+    let bg = [0.2f32, 0.4, 0.6];
+    for kind in KINDS {
+        for threshold in [0.0f32, 1e-4, 1e-2] {
+            let set = VolumeSettings { background: bg, termination: threshold, ..settings(kind, 128) };
+            let field = ColourOnDemand::new(sharp(kind));
+            // The NaN the wrapper leaves in every colour not asked for would reach the pixel if the renderer read
+            // it: the images must be the same, to the bit, as from the field that computes every colour.
+            let on_demand = render_rays(&field, &rays, &set);
+            assert_eq!(on_demand, render_rays(&sharp(kind), &rays, &set), "{kind:?} {threshold}");
+            let (points, colours) = field.take();
+            eprintln!("{kind:?} threshold {threshold:e}: colour at {colours} of {points} points");
+            if threshold == 0.0 && matches!(kind, DensityKind::NeusUnbiased { .. }) {
+                // A group's lookahead samples only close its last interval: no weight there, so no colour.
+                assert!(colours < points, "{kind:?}: lookahead colours asked for");
+            } else if threshold == 0.0 {
+                assert_eq!(colours, points, "{kind:?}: without a threshold every colour counts");
+            } else {
+                assert!(colours < points, "{kind:?} {threshold}: no colour left out");
             }
         }
     }

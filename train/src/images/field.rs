@@ -123,8 +123,14 @@ impl FrozenField {
         Self::new(net, scene, empty)
     }
 
-    /// Geometry and colour at `points`, as the renderer's [`FieldValues`].
-    fn evaluate(&self, points: Array2<f32>, dirs: Array2<f32>) -> FieldValues<f32> {
+    /// Geometry at `points` and colour at the rows `needs_colour` picks from it (the others 0), as the renderer's
+    /// [`FieldValues`]: the colour head runs on the picked rows only.
+    fn evaluate(
+        &self,
+        points: Array2<f32>,
+        dirs: Array2<f32>,
+        needs_colour: &mut dyn FnMut(&Array2<f32>) -> Vec<bool>,
+    ) -> FieldValues<f32> {
         let Some((trunk, colour)) = &self.stacks else {
             let tape = Tape::new();
             // A normal input needs the gradient of the geometry with respect to the points: record only then.
@@ -132,43 +138,59 @@ impl FrozenField {
             let w: Vec<_> = self.weights.iter().map(|a| tape.constant(a.clone())).collect();
             let p = tape.var(points);
             let out = self.layout.forward_var(&w, &p, &tape.constant(dirs));
-            return FieldValues { geometry: out.geometry.value().clone(), colour: out.colour.value().clone() };
+            let geometry = out.geometry.value().clone();
+            needs_colour(&geometry);
+            return FieldValues { geometry, colour: out.colour.value().clone() };
         };
         let cfg = &self.layout.config;
-        let n = points.nrows();
         let encoded = cfg.point_encoding().encode(&self.weights, points.view());
-        let mut out = Array2::zeros((n, trunk.outputs()));
+        let mut out = Array2::zeros((points.nrows(), trunk.outputs()));
         trunk.forward(encoded.view(), out.view_mut());
-        let f = cfg.feature_width;
-        let mut x = Array2::zeros((n, colour.inputs()));
-        x.slice_mut(s![.., ..f]).assign(&out.slice(s![.., 1..1 + f]));
-        if let Some(freqs) = cfg.direction_freqs {
-            encode_directions(Harmonic { freqs }, dirs.view(), &mut x, f);
+        let geometry = out.slice(s![.., 0..1]).to_owned();
+        let rows: Vec<usize> =
+            needs_colour(&geometry).iter().enumerate().filter(|(_, c)| **c).map(|(k, _)| k).collect();
+        // The colour head's input, row by row: the trunk's features, then the view direction's encoding.
+        let (f, trunk_width) = (cfg.feature_width, trunk.outputs());
+        let from = out.as_slice().expect("fresh");
+        let mut x = Vec::with_capacity(rows.len() * colour.inputs());
+        match cfg.direction_freqs {
+            Some(freqs) => {
+                let picked = Array2::from_shape_fn((rows.len(), 3), |(i, c)| dirs[[rows[i], c]]);
+                let encoding = Harmonic { freqs };
+                let (codes, run) = direction_codes(encoding, picked.view());
+                let (codes, code) = (codes.as_slice().expect("fresh"), encoding.width());
+                for (&k, &r) in rows.iter().zip(&run) {
+                    x.extend_from_slice(&from[k * trunk_width + 1..][..f]);
+                    x.extend_from_slice(&codes[r * code..][..code]);
+                }
+            }
+            None => rows.iter().for_each(|&k| x.extend_from_slice(&from[k * trunk_width + 1..][..f])),
         }
-        let mut rgb = Array2::zeros((n, 3));
+        let x = Array2::from_shape_vec((rows.len(), colour.inputs()), x).expect("one input row a colour");
+        let mut rgb = Array2::zeros((rows.len(), 3));
         colour.forward(x.view(), rgb.view_mut());
         rgb.mapv_inplace(|z| 1.0 / (1.0 + (-z).exp()));
-        FieldValues { geometry: out.slice(s![.., 0..1]).to_owned(), colour: rgb }
+        let mut all = Array2::zeros((points.nrows(), 3));
+        let (from, to) = (rgb.as_slice().expect("fresh"), all.as_slice_mut().expect("fresh"));
+        for (rgb, &k) in from.chunks_exact(3).zip(&rows) {
+            to[3 * k..][..3].copy_from_slice(rgb);
+        }
+        FieldValues { geometry, colour: all }
     }
 }
 
-/// The encoding of `dirs` into the columns from `from` on of `out`, computed once per run of equal rows: the
-/// renderer hands each ray's samples together, all with the ray's direction, so a view encodes one direction a
-/// ray instead of one a sample.
-fn encode_directions(encoding: Harmonic, dirs: ArrayView2<'_, f32>, out: &mut Array2<f32>, from: usize) {
+/// The encodings of `dirs`, computed once per run of equal rows, and each row's run: the renderer hands each
+/// ray's samples together, all with the ray's direction, so a view encodes one direction a ray instead of one a
+/// sample.
+fn direction_codes(encoding: Harmonic, dirs: ArrayView2<'_, f32>) -> (Array2<f32>, Vec<usize>) {
     let n = dirs.nrows();
     let starts: Vec<usize> = (0..n).filter(|&i| i == 0 || dirs.row(i) != dirs.row(i - 1)).collect();
-    let encoded = encoding.encode(dirs.select(Axis(0), &starts).view());
-    let width = out.ncols();
-    let out = out.as_slice_mut().expect("a fresh array is standard layout");
-    for (k, &start) in starts.iter().enumerate() {
-        let end = starts.get(k + 1).copied().unwrap_or(n);
-        let code = encoded.row(k);
-        let code = code.as_slice().expect("a fresh array is standard layout");
-        for row in out[start * width..end * width].chunks_exact_mut(width) {
-            row[from..].copy_from_slice(code);
-        }
+    let mut run = Vec::with_capacity(n);
+    for (r, &start) in starts.iter().enumerate() {
+        let end = starts.get(r + 1).copied().unwrap_or(n);
+        run.extend(std::iter::repeat_n(r, end - start));
     }
+    (encoding.encode(dirs.select(Axis(0), &starts).view()), run)
 }
 
 impl RadianceField<f32> for FrozenField {
@@ -180,7 +202,18 @@ impl RadianceField<f32> for FrozenField {
     /// Every point through the networks: the image renderer has already passed over the samples the grid
     /// vouches for ([`RadianceField::clearance`]), so asking the grid again here would find none.
     fn eval_values(&self, points: Array2<f32>, dirs: Array2<f32>) -> FieldValues<f32> {
-        self.evaluate(points, dirs)
+        let n = points.nrows();
+        self.evaluate(points, dirs, &mut |_| vec![true; n])
+    }
+
+    /// The colour head on the rows asked for only.
+    fn eval_values_where(
+        &self,
+        points: Array2<f32>,
+        dirs: Array2<f32>,
+        needs_colour: &mut dyn FnMut(&Array2<f32>) -> Vec<bool>,
+    ) -> FieldValues<f32> {
+        self.evaluate(points, dirs, needs_colour)
     }
 
     fn bounds(&self) -> Aabb {

@@ -44,6 +44,9 @@ impl Harmonic {
     /// [`Harmonic::encode_into`] on one thread: the block's arguments `2^k x_j`, then all their
     /// sines and cosines in one vectorised call.
     fn encode_block(&self, points: ArrayView2<'_, f32>, mut out: ArrayViewMut2<'_, f32>) {
+        if self.freqs == 0 {
+            return out.assign(&points); // the raw point, as hash-grid networks take it
+        }
         let n = self.freqs;
         let m = 3 * n;
         let args: Vec<f32> =
