@@ -34,6 +34,7 @@ training:
   pretrain_iters: 0
   render_interval: 50
   checkpoint_interval: 10
+  checkpoint_every_steps: null
   checkpoint_dir: ""
   resume: false
   max_seconds: null

@@ -36,6 +36,7 @@ training:
     radius: 0.5
   render_interval: 1000
   checkpoint_interval: 50
+  checkpoint_every_steps: null
   checkpoint_dir: ""
   resume: false
   max_seconds: null

@@ -49,6 +49,7 @@ training:
     type: default
   render_interval: 50
   checkpoint_interval: 10
+  checkpoint_every_steps: null
   checkpoint_dir: ""
   resume: false
   max_seconds: null

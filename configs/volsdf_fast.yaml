@@ -50,6 +50,9 @@ training:
     radius: 0.8
   render_interval: 0
   checkpoint_interval: 25
+  # Also every 500 steps (about 2.5 minutes at 128 x 128), inside the 22-second epochs too: a killed run loses
+  # at most that much.
+  checkpoint_every_steps: 500
   checkpoint_dir: ""
   resume: false
   max_seconds: 1800

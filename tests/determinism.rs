@@ -116,6 +116,28 @@ fn resumed_repeats_whole(root: &std::path::Path, with: impl Fn(&std::path::Path,
 }
 
 #[test]
+fn a_volsdf_run_killed_part_way_through_an_epoch_resumes_from_its_step_checkpoint() {
+    // `training.checkpoint_every_steps=4` writes checkpoints inside the 6-step epochs (one step a training view),
+    // each recording the rest of its epoch (the batches left and the loss so far). A run stopped at step 16 (a step
+    // checkpoint, 4 steps into epoch 3) and resumed is the uninterrupted 6-epoch run with the same checkpoints, bit
+    // for bit; the stopped run's checkpoint is the one a kill after step 16 would leave.
+    let (root, data) = torus_dataset("resume-steps");
+    let steps = ["training.checkpoint_interval=0", "training.checkpoint_every_steps=4", "sampler.skip_empty=true"];
+    let with = |out: &std::path::Path, extra: &[&str]| tiny_volsdf(&data, out, &[&steps[..], extra].concat());
+    let (whole, parts) = (root.join("whole"), root.join("parts"));
+    run_on(2, &with(&whole, &["training.num_epochs=6"]));
+    run_on(2, &with(&parts, &["training.num_epochs=6", "+training.max_steps=16"]));
+    let stopped: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(images::run_files(&parts).summary).unwrap()).unwrap();
+    assert_eq!((stopped["steps"].as_u64(), stopped["epochs"].as_u64()), (Some(16), Some(2)), "stopped mid-epoch");
+    run_on(2, &with(&parts, &["training.num_epochs=6", "training.resume=true"]));
+    let (a, b) = (images::run_files(&whole), images::run_files(&parts));
+    assert_eq!(differences(&a, &b), Vec::<String>::new());
+    assert_eq!(curve(&a).len(), 6);
+    std::fs::remove_dir_all(root).ok();
+}
+
+#[test]
 fn a_resumed_volsdf_fast_run_repeats_the_uninterrupted_one() {
     // The fast recipe keeps more between steps than `volsdf`: a sparse Adam over the hash table, levels that start
     // coarse to fine by the step count, a warm-up, and batches sized by the samples the step before kept (reset at

@@ -154,6 +154,7 @@ fn check_bad_training_input(root: &Path, data: &Path) {
     run("volsdf_fast", &["implicit_function.hash_grid.n_levels=0"], &["implicit_function.hash_grid.n_levels"]);
     run("volsdf_fast", &["implicit_function.hash_grid.start_levels=40"], &["hash_grid.start_levels"]);
     run("volsdf_fast", &["sampler.samples_per_step=3"], &["sampler.samples_per_step"]);
+    run("volsdf_fast", &["training.checkpoint_every_steps=0"], &["training.checkpoint_every_steps", ">= 1"]);
     run("volsdf", &["data.dataset_path=no_such_folder"], &["no_such_folder", "transforms_train.json"]);
 }
 

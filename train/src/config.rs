@@ -38,6 +38,10 @@ pub struct TrainingConfig {
     /// Write a checkpoint every this many epochs (0 = only at the end).
     #[serde(default = "fifty")]
     pub checkpoint_interval: u64,
+    /// Also write a checkpoint every this many steps, part way through an epoch too (a long epoch then loses at
+    /// most this many steps to a kill); absent, only `checkpoint_interval`'s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every_steps: Option<u64>,
     /// Where checkpoints go; empty means `<out>/checkpoints/<task>`.
     #[serde(default)]
     pub checkpoint_dir: PathBuf,
@@ -143,6 +147,9 @@ impl TrainingConfig {
         }
         if self.max_steps == Some(0) {
             return bad("max_steps", "an integer >= 1".into());
+        }
+        if self.checkpoint_every_steps == Some(0) {
+            return bad("checkpoint_every_steps", "an integer >= 1".into());
         }
         if self.eval_every_steps == Some(0) {
             return bad("eval_every_steps", "an integer >= 1".into());

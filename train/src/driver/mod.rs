@@ -1,20 +1,20 @@
 //! The training driver every task runs under: a task supplies its batches, its loss and gradients, its
 //! evaluation and its pictures ([`Task`]); the driver owns everything else, the same for all of them.
 //!
-//! The flow, top to bottom in [`train`]: resume from the checkpoint folder (when `training.resume` and one is
-//! there), pretraining (`training.pretrain_iters` steps of the task's own, once per run), then epochs of steps
-//! with the learning-rate schedule, the evaluation timeline (`training.eval_at_seconds` and
-//! `training.eval_every_steps`, the clock paused while it measures), `training.max_seconds` and
-//! `training.max_steps`, checkpoints every
-//! `training.checkpoint_interval` epochs and renders every `training.render_interval`, the progress bar; at the
-//! end a checkpoint, the task's final outputs and the summary JSON. After every step the loss terms, the
-//! gradients and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the
-//! run with [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from
-//! it, so the last good checkpoint stays in place; a checkpoint that cannot be written ([`Error::Save`]) leaves it
-//! in place too. A finite spike of the eikonal term or the gradient norm only warns ([`Health`]). The summary's
-//! `curve` (each epoch's mean loss), `warnings` and `timeline` cover the whole run: they are checkpointed with the
-//! generator and the training clock, so a resumed run reports what an uninterrupted one would, and its
-//! `training.max_seconds` and `training.eval_at_seconds` count the training seconds of the run it resumed too.
+//! The flow, top to bottom in [`train`]: resume from the checkpoint folder (when `training.resume` and one is there),
+//! pretraining (`training.pretrain_iters` steps of the task's own, once per run), then epochs of steps with the
+//! learning-rate schedule, the evaluation timeline (`training.eval_at_seconds` and `training.eval_every_steps`, the
+//! clock paused while it measures), `training.max_seconds` and `training.max_steps`, checkpoints every
+//! `training.checkpoint_interval` epochs and every `training.checkpoint_every_steps` steps (part way through an epoch
+//! too, recording its rest as a time limit's stop does), renders every `training.render_interval`, the progress bar; at
+//! the end a checkpoint, the task's final outputs and the summary JSON. After every step the loss terms, the gradients
+//! and (after the optimiser's update) the parameters are checked: anything NaN or infinite stops the run with
+//! [`Error::Diverged`], naming the step and what broke, before any checkpoint could be written from it, so the last
+//! good checkpoint stays in place; a checkpoint that cannot be written ([`Error::Save`]) leaves it in place too. A
+//! finite spike of the eikonal term or the gradient norm only warns ([`Health`]). The summary's `curve` (each epoch's
+//! mean loss), `warnings` and `timeline` cover the whole run: they are checkpointed with the generator and the training
+//! clock, so a resumed run reports what an uninterrupted one would, and its `training.max_seconds` and
+//! `training.eval_at_seconds` count the training seconds of the run it resumed too.
 
 mod clock;
 mod health;
@@ -275,14 +275,26 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
                 }
                 clock.resume();
             }
+            let rest_of_epoch = |task: &T| {
+                let (loss_sum, loss_steps) = epoch_loss;
+                PartialEpoch { steps_left: todo - done, task: task.epoch_rest(), loss_sum, loss_steps }
+            };
             if budget_spent(steps, seconds) {
                 stopped_by_time = true;
                 if done < todo {
-                    let (loss_sum, loss_steps) = epoch_loss;
-                    let rest = task.epoch_rest();
-                    partial = Some(PartialEpoch { steps_left: todo - done, task: rest, loss_sum, loss_steps });
+                    partial = Some(rest_of_epoch(task));
                 }
                 break;
+            }
+            // A step checkpoint part way through an epoch records its rest, as a stop there does; one at the
+            // epoch's end waits for the epoch to be counted (below).
+            if done < todo && cfg.checkpoint_every_steps.is_some_and(|n| steps.is_multiple_of(n)) {
+                let clock = clock_state(seconds, &timeline, since_eval);
+                let in_epoch = Some(rest_of_epoch(task));
+                let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch, clock };
+                save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
+                task.checkpointed();
+                saved_any = true;
             }
         }
         if partial.is_some() {
@@ -296,7 +308,8 @@ pub fn train<T: Task>(task: &mut T, mut rng: RunRng, cfg: &TrainingConfig, files
         if stopped_by_time {
             break;
         }
-        if cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval) {
+        let every_epochs = cfg.checkpoint_interval > 0 && epoch.is_multiple_of(cfg.checkpoint_interval);
+        if every_epochs || cfg.checkpoint_every_steps.is_some_and(|n| steps.is_multiple_of(n)) {
             let clock = clock_state(seconds, &timeline, since_eval);
             let at = Position { epoch, steps, pretrained, curve: &curve, health: &health, in_epoch: None, clock };
             save(dir, task, &adam, &rng, &at).map_err(|e| unsaved(e, saved_any))?;
