@@ -50,7 +50,8 @@ pub trait RadianceField<T: Real> {
     }
 
     /// [`RadianceField::eval_values`] where only some rows' colours are needed: `needs_colour` is handed the
-    /// geometry (`N x 1`) and says which rows' colours the caller will read; the others may hold any finite value.
+    /// geometry (`N x 1`), once, and says which rows' colours the caller will read (it keeps a per-ray budget, so
+    /// an implementation calls it exactly once, before returning); the others may hold any finite value.
     /// The image renderer needs no colour where a sample's weight is negligible, and a field whose colour comes
     /// from a head of its own can then run that head on the rows asked for only. The default evaluates everything.
     fn eval_values_where(
