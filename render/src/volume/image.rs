@@ -346,13 +346,7 @@ fn march<F: RadianceField<f32> + ?Sized>(
             needed = if keep_weights {
                 vec![false; total] // the coarse pass places samples by their weights alone
             } else {
-                let t_in = alive.iter().map(|&ray| m.transmittance[ray]);
-                let mut budget: Vec<f32> = alive.iter().map(|&ray| skipped[ray]).collect();
-                let needed = colour_needed(&tau, &spans, t_in, &mut budget, settings.termination);
-                for (&ray, b) in alive.iter().zip(budget) {
-                    skipped[ray] = b;
-                }
-                needed
+                colour_needed(&tau, &spans, &alive, &m.transmittance, &mut skipped, settings.termination)
             };
             needed.clone()
         });
@@ -408,20 +402,22 @@ fn march<F: RadianceField<f32> + ?Sized>(
 /// Which of a group's picked samples need their colour (in the order of `picked`), and the colour budget of each
 /// ray: a sample is given the background's colour instead when its ray reaches it with a transmittance below
 /// `termination` (what early termination leaves out too), or while the weights so given stay within
-/// `termination` in all (`skipped`, per live ray, carried from group to group). A ray's colour then differs from
+/// `termination` in all (`skipped`, per ray, carried from group to group). `alive` names the ray of each span;
+/// `transmittance` and `skipped` are indexed by ray. A ray's colour then differs from
 /// evaluating every colour by at most twice the threshold (times `max |c - bg|`). Most of the samples a render
 /// evaluates weigh next to nothing (in front of the surface, under the density's margin), so this leaves out
 /// most colours while the error bound stays that of early termination's.
 fn colour_needed(
     tau: &Array2<f32>,
     spans: &[(usize, usize, usize)],
-    t_in: impl Iterator<Item = f32>,
+    alive: &[usize],
+    transmittance: &[f32],
     skipped: &mut [f32],
     termination: f32,
 ) -> Vec<bool> {
     let mut needed = vec![false; spans.last().map_or(0, |span| span.2)];
-    for (((a, &(from, count, _)), t_in), skipped) in spans.iter().enumerate().zip(t_in).zip(skipped) {
-        let mut trans = t_in;
+    for (a, (&(from, count, _), &ray)) in spans.iter().zip(alive).enumerate() {
+        let (mut trans, skipped) = (transmittance[ray], &mut skipped[ray]);
         for j in 0..count {
             let absorbed = -(-tau[[a, j]]).exp_m1();
             let w = trans * absorbed;

@@ -152,19 +152,16 @@ impl FrozenField {
         // The colour head's input, row by row: the trunk's features, then the view direction's encoding.
         let (f, trunk_width) = (cfg.feature_width, trunk.outputs());
         let from = out.as_slice().expect("fresh");
+        let directions = cfg.direction_freqs.map(|freqs| {
+            let picked = Array2::from_shape_fn((rows.len(), 3), |(i, c)| dirs[[rows[i], c]]);
+            direction_codes(Harmonic { freqs }, picked.view())
+        });
         let mut x = Vec::with_capacity(rows.len() * colour.inputs());
-        match cfg.direction_freqs {
-            Some(freqs) => {
-                let picked = Array2::from_shape_fn((rows.len(), 3), |(i, c)| dirs[[rows[i], c]]);
-                let encoding = Harmonic { freqs };
-                let (codes, run) = direction_codes(encoding, picked.view());
-                let (codes, code) = (codes.as_slice().expect("fresh"), encoding.width());
-                for (&k, &r) in rows.iter().zip(&run) {
-                    x.extend_from_slice(&from[k * trunk_width + 1..][..f]);
-                    x.extend_from_slice(&codes[r * code..][..code]);
-                }
+        for (i, &k) in rows.iter().enumerate() {
+            x.extend_from_slice(&from[k * trunk_width + 1..][..f]);
+            if let Some((codes, run)) = &directions {
+                x.extend_from_slice(codes.row(run[i]).as_slice().expect("fresh"));
             }
-            None => rows.iter().for_each(|&k| x.extend_from_slice(&from[k * trunk_width + 1..][..f])),
         }
         let x = Array2::from_shape_vec((rows.len(), colour.inputs()), x).expect("one input row a colour");
         let mut rgb = Array2::zeros((rows.len(), 3));
