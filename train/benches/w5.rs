@@ -1,6 +1,6 @@
 //! W5's fast recipe, `volsdf_fast`: one training step (2048 rays, the samples whose density matters, 2048 eikonal
-//! points, one Adam update) and one 128 x 128 held-out view of the lego (`../shared/data`, or `$NSR_DATA`). Timed
-//! from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a step's cost follows the geometry, and
+//! points, one Adam update), the frozen field's occupancy grid, and one 128 x 128 held-out view of the lego
+//! (`../shared/data`, or `$NSR_DATA`). Timed from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a step's cost follows the geometry, and
 //! a fresh network's thick shell keeps several times the samples of a trained one), timed with that run's own
 //! config (its density, sampler and renderer), else after 200 steps from the geometric initialisation of the
 //! shipped config. Every timed step starts from the same weights (restored outside the timing); the view is rendered
@@ -74,6 +74,8 @@ fn w5(c: &mut Criterion) {
     let start = snapshot(&task);
     g.bench_function("volsdf_fast_step", |b| time_steps(b, &mut task, &mut adam, &mut rng, &start, TRAINED));
     restore(&mut task, &render);
+    // Building the frozen field (its occupancy grid) once: what `nsr render` and `nsr eval` pay before the first view.
+    g.bench_function("image_grid", |b| b.iter(|| black_box(task.frozen())));
     let field = task.frozen();
     let view = &task.data().held_out_views()[0];
     let settings = task.settings();

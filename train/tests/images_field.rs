@@ -6,10 +6,9 @@ use nsr_autodiff::Tape;
 use nsr_autodiff::ndarray::Array2;
 use nsr_autodiff::optim::Adam;
 use nsr_render::Camera;
-use nsr_render::accel::GridSettings;
 use nsr_render::volume::{RadianceField, VolumeSettings, render_image};
 use nsr_sdf::{Aabb, Vec3};
-use nsr_train::images::{EmptySpace, FrozenField, TapeField, pretrain_step};
+use nsr_train::images::{FrozenField, TapeField, pretrain_step};
 use nsr_train::model::{HashGrid, Init, RadianceConfig, RadianceNetwork};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
@@ -63,10 +62,8 @@ fn renders_its_sphere(net: &RadianceNetwork) {
     let scene = Aabb::new(Vec3::repeat(-1.5), Vec3::repeat(1.5));
     let camera = Camera::look_at(Vec3::new(0.0, -4.0, 0.0), Vec3::zeros(), Vec3::z(), 2.0, 24, 24).unwrap();
     let settings = VolumeSettings::default();
-    let margin = settings.density.margin(settings.termination, 2.0 * settings.stratified().bin_width()).unwrap();
     let plain = FrozenField::new(net, scene, None);
-    let empty = EmptySpace::build(net, scene, GridSettings::default(), margin);
-    let fast = FrozenField::new(net, scene, Some(empty));
+    let fast = FrozenField::for_images(net, scene, &settings, true);
     for (name, field) in [("plain", &plain), ("skipping", &fast)] {
         let img = render_image(field, &camera, &settings);
         let (centre, corner) = (img.pixels.opacity[12 * 24 + 12], img.pixels.opacity[0]);
