@@ -2,6 +2,7 @@
 //! command line, then typed deserialisation that rejects unknown keys and names the key of any bad value.
 
 use anyhow::{Context, Result, anyhow, bail};
+use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_yaml_ng::{Mapping, Value};
 use std::path::{Path, PathBuf};
@@ -89,6 +90,34 @@ pub fn apply_override(tree: &mut Value, text: &str) -> Result<()> {
         node = child;
     }
     unreachable!("the loop returns at the last key part")
+}
+
+/// Keys a checkpoint's renders cannot change: what its networks were trained as.
+const TRAINED_AS: &[&str] = &["renderer.type", "renderer.learn_beta", "renderer.beta_min"];
+
+/// A checkpoint's saved config `saved` with `overrides` applied, each to a key under `renderer` or `sampler` (how
+/// views are rendered; the rest is what the networks were trained on and stays as saved), checked as a config is.
+pub fn override_rendering<T: Serialize + DeserializeOwned>(saved: &T, overrides: &[String], source: &str) -> Result<T> {
+    let mut tree = serde_yaml_ng::to_value(saved).context("the checkpoint's config as a tree")?;
+    for o in overrides {
+        let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k).trim_start_matches('+');
+        let section = key.split('.').next().unwrap_or("");
+        if !matches!(section, "renderer" | "sampler") {
+            bail!(
+                "override `{}`: a checkpoint's renders take renderer.* and sampler.* keys only (the rest is what its \
+                 networks were trained on)",
+                o.escape_debug()
+            );
+        }
+        if TRAINED_AS.contains(&key) {
+            bail!(
+                "override `{}`: `{key}` is how the checkpoint's networks were trained, not a render setting",
+                o.escape_debug()
+            );
+        }
+        apply_override(&mut tree, o)?;
+    }
+    parse(tree, source)
 }
 
 /// Deserialises a config tree, naming the dotted path of the first bad key or value.

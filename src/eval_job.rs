@@ -46,7 +46,8 @@ pub struct EvalArgs {
     /// Where the JSON goes.
     #[arg(long, default_value = "eval.json")]
     json: PathBuf,
-    /// Hydra-style overrides of the --scene config (as given to nsr dataset).
+    /// Hydra-style overrides of the --scene config (as given to nsr dataset); with --transforms, of the
+    /// checkpoint's renderer.* and sampler.* keys.
     overrides: Vec<String>,
 }
 
@@ -64,8 +65,11 @@ pub fn run(a: &EvalArgs) -> Result<()> {
             if given.is_empty() { "none".to_string() } else { given.join(" and ") }
         );
     }
-    if a.scene.is_none() && !a.overrides.is_empty() {
-        bail!("nsr eval: overrides ({}) apply to a --scene config only", a.overrides.join(" "));
+    if a.points.is_some() && !a.overrides.is_empty() {
+        bail!(
+            "nsr eval: overrides ({}) apply to a --scene config or, with --transforms, to the checkpoint's renderer",
+            a.overrides.join(" ")
+        );
     }
     if a.transforms.is_none() && a.size.is_some() {
         bail!("nsr eval: --size applies to --transforms only");
@@ -89,7 +93,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     }
     if let Some(transforms) = &a.transforms {
         require_images(&a.checkpoint, "--transforms")?;
-        return images_job::eval_views(&a.checkpoint, transforms, crate::size_flag(&a.size)?, &a.json);
+        return images_job::eval_views(&a.checkpoint, transforms, crate::size_flag(&a.size)?, &a.overrides, &a.json);
     }
     let name = a.scene.as_deref().expect("one of the three is given");
     require_images(&a.checkpoint, "--scene")?;

@@ -8,7 +8,7 @@ use nsr_render::mesh::MarchingCubes;
 use nsr_train::data::posed::{PosedDataset, PosedOptions, PosedView, load_cameras};
 use nsr_train::eval::{ChamferOptions, ReferenceSurface, SSIM_WINDOW, chamfer_mesh, chamfer_points};
 use nsr_train::images::views::{ViewRenderer, ViewScore};
-use nsr_train::images::{ImagesConfig, load_networks, train_images};
+use nsr_train::images::{ImagesConfig, SavedImages, load_networks, train_images};
 use nsr_train::model::NeuralSdf;
 use std::path::Path;
 use std::time::Instant;
@@ -35,8 +35,14 @@ pub fn run(cfg: ImagesConfig, out: &Path) -> Result<()> {
 /// `nsr render`: every pose of `transforms` rendered with the image-training checkpoint at `checkpoint`, at `size`
 /// (default: the run's `data.image_size`), as `<out>/<k>_colour.png`, `_depth.png`, `_opacity.png` and, for a
 /// surface, `_normal.png` (see [`nsr_train::images::views`] for the mappings).
-pub fn render(checkpoint: &Path, transforms: &Path, out: &Path, size: Option<[usize; 2]>) -> Result<()> {
-    let (renderer, saved) = ViewRenderer::load(checkpoint)?;
+pub fn render(
+    checkpoint: &Path,
+    transforms: &Path,
+    out: &Path,
+    size: Option<[usize; 2]>,
+    overrides: &[String],
+) -> Result<()> {
+    let (renderer, saved) = load_renderer(checkpoint, overrides)?;
     let [w, h] = size.unwrap_or(saved.images.data.image_size);
     let cameras = load_cameras(transforms, [w, h])?;
     let start = Instant::now();
@@ -66,8 +72,14 @@ pub fn render(checkpoint: &Path, transforms: &Path, out: &Path, size: Option<[us
 /// rendered with the checkpoint and compared with its image, loaded as training loads views (resampled to the
 /// render size, composited onto the run's background): PSNR and SSIM per view and their means, printed and
 /// written to `json`.
-pub fn eval_views(checkpoint: &Path, transforms: &Path, size: Option<[usize; 2]>, json: &Path) -> Result<()> {
-    let (renderer, saved) = ViewRenderer::load(checkpoint)?;
+pub fn eval_views(
+    checkpoint: &Path,
+    transforms: &Path,
+    size: Option<[usize; 2]>,
+    overrides: &[String],
+    json: &Path,
+) -> Result<()> {
+    let (renderer, saved) = load_renderer(checkpoint, overrides)?;
     let [w, h] = size.unwrap_or(saved.images.data.image_size);
     if w < SSIM_WINDOW || h < SSIM_WINDOW {
         let from = if size.is_some() { "" } else { " (the checkpoint's data.image_size)" };
@@ -90,6 +102,18 @@ pub fn eval_views(checkpoint: &Path, transforms: &Path, size: Option<[usize; 2]>
     write_json(json, &report)?;
     println!("mean over {} views: {mean} -> {}", scores.len(), json.display());
     Ok(())
+}
+
+/// The renderer of the checkpoint at `checkpoint`, with its run's `renderer` and `sampler` keys changed by
+/// `overrides` (`renderer.group_size=16`, `renderer.termination_threshold=1e-3`), and the run's description as
+/// rendered.
+fn load_renderer(checkpoint: &Path, overrides: &[String]) -> Result<(ViewRenderer, SavedImages)> {
+    let (net, mut saved) = load_networks(checkpoint)?;
+    if !overrides.is_empty() {
+        let source = format!("{} with overrides", checkpoint.display());
+        saved.images = crate::config::override_rendering(&saved.images, overrides, &source)?;
+    }
+    Ok((ViewRenderer::new(&net, &saved)?, saved))
 }
 
 /// The means of views' scores.

@@ -106,6 +106,8 @@ enum Command {
         /// Image size `W H` (default: the checkpoint's data.image_size).
         #[arg(long, num_args = 2, value_names = ["W", "H"])]
         size: Option<Vec<usize>>,
+        /// Overrides of the run's renderer.* and sampler.* keys (`renderer.termination_threshold=1e-3`).
+        overrides: Vec<String>,
     },
     /// A checkpoint measured, printed and saved as JSON: with --points, the Chamfer distance (SPEC section 4) of a
     /// points checkpoint's mesh to a point file; with --transforms, PSNR and SSIM of an image-training
@@ -131,9 +133,9 @@ fn run(cli: &Cli) -> Result<()> {
         Some(Command::Eval(args)) => return eval_job::run(args),
         Some(Command::Study(args)) => return study::run(args),
         Some(Command::Front(args)) => return front::run(args),
-        Some(Command::Render { checkpoint, transforms, out, size }) => {
+        Some(Command::Render { checkpoint, transforms, out, size, overrides }) => {
             trained::require_images(checkpoint, "nsr render")?;
-            return images_job::render(checkpoint, transforms, out, size_flag(size)?);
+            return images_job::render(checkpoint, transforms, out, size_flag(size)?, overrides);
         }
         Some(Command::Dataset {
             config_name,

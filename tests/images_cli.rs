@@ -257,6 +257,34 @@ fn check_render(root: &Path, volsdf: &Path, nerf: &Path, data: &Path) {
     let sized = root.join("renders-sized");
     ok(&["render", "--checkpoint", s(volsdf), "--transforms", s(&test), "--out", s(&sized), "--size", "12", "10"]);
     assert_eq!(image::image_dimensions(sized.join("2_normal.png")).unwrap(), (12, 10));
+    // The run's renderer and sampler keys can be overridden: on a white background every pixel with no opacity
+    // at all is white, where the run's black background left it black.
+    let white = root.join("renders-white");
+    let args = ["--checkpoint", s(volsdf), "--transforms", s(&test), "--out", s(&white)];
+    ok(&[&["render"][..], &args, &["renderer.white_background=true"]].concat());
+    let empty: Vec<(u32, u32)> = image::open(dir.join("0_opacity.png"))
+        .unwrap()
+        .into_luma8()
+        .enumerate_pixels()
+        .filter(|(_, _, a)| a.0[0] == 0)
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    assert!(!empty.is_empty(), "some pixels miss the initial sphere");
+    let (on_black, on_white) = (
+        image::open(dir.join("0_colour.png")).unwrap().into_rgb8(),
+        image::open(white.join("0_colour.png")).unwrap().into_rgb8(),
+    );
+    for &(x, y) in &empty {
+        assert_eq!((on_black.get_pixel(x, y).0, on_white.get_pixel(x, y).0), ([0; 3], [255; 3]), "({x}, {y})");
+    }
+    for (bad, needles) in [
+        ("data.image_size=[8,8]", &["data.image_size", "renderer.* and sampler.*"][..]),
+        ("renderer.type=nerf", &["renderer.type", "how the checkpoint's networks were trained"]),
+        ("renderer.group_size=0", &["renderer.group_size", "> 0"]),
+        ("sampler.nope=1", &["unknown key `sampler.nope`"]),
+    ] {
+        fails_with(&[&["render"][..], &args, &[bad]].concat(), needles);
+    }
     // A NeRF has no surface: no normal picture, and the summary says why.
     let plain = root.join("renders-nerf");
     let out = ok(&["render", "--checkpoint", s(nerf), "--transforms", s(&test), "--out", s(&plain)]);
@@ -295,6 +323,19 @@ fn check_eval(root: &Path, volsdf: &Path, data: &Path) {
     let again = root.join("eval-again.json");
     ok(&["eval", "--checkpoint", s(volsdf), "--transforms", s(&test), "--json", s(&again)]);
     assert_eq!(e["views"], json(&again)["views"]);
+    // Evaluated with the renderer changed (a termination threshold of 0.5 ends rays early): other numbers.
+    let early = root.join("eval-early.json");
+    ok(&[
+        "eval",
+        "--checkpoint",
+        s(volsdf),
+        "--transforms",
+        s(&test),
+        "--json",
+        s(&early),
+        "renderer.termination_threshold=0.5",
+    ]);
+    assert_ne!(e["psnr"], json(&early)["psnr"]);
 
     // The checkpoint's own renders as the images of the same poses: each pixel is off by at most half an 8-bit
     // step, MSE <= (0.5 / 255)^2, so PSNR >= 54.15 dB; SSIM is then within ~1e-4 of 1.
@@ -457,7 +498,7 @@ fn bad_flags_are_one_line_errors() {
     );
     fails_with(
         &["eval", "--checkpoint", ckpt, "--points", "a.xyz", "renderer.far=3"],
-        &["renderer.far=3", "--scene config only"],
+        &["renderer.far=3", "a --scene config or, with --transforms, to the checkpoint's renderer"],
     );
     assert!(!out.exists(), "nothing is written on bad input");
 }
