@@ -92,27 +92,30 @@ pub fn apply_override(tree: &mut Value, text: &str) -> Result<()> {
     unreachable!("the loop returns at the last key part")
 }
 
-/// Keys a checkpoint's renders cannot change: what its networks were trained as.
-const TRAINED_AS: &[&str] = &["renderer.type", "renderer.learn_beta", "renderer.beta_min"];
+/// The keys a checkpoint's renders may change: how many samples a ray takes and where, and how the march is cut
+/// and chunked. The density and everything else is what the networks were trained with.
+const RENDER_KEYS: &[&str] = &[
+    "renderer.chunk_size",
+    "renderer.group_size",
+    "renderer.termination_threshold",
+    "renderer.white_background",
+    "sampler.n_pts_per_ray",
+    "sampler.min_depth",
+    "sampler.max_depth",
+    "sampler.n_importance",
+];
 
-/// A checkpoint's saved config `saved` with `overrides` applied, each to a key under `renderer` or `sampler` (how
-/// views are rendered; the rest is what the networks were trained on and stays as saved), checked as a config is.
+/// A checkpoint's saved config `saved` with `overrides` applied, each to one of [`RENDER_KEYS`], checked as a
+/// config is.
 pub fn override_rendering<T: Serialize + DeserializeOwned>(saved: &T, overrides: &[String], source: &str) -> Result<T> {
     let mut tree = serde_yaml_ng::to_value(saved).context("the checkpoint's config as a tree")?;
     for o in overrides {
-        let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k).trim_start_matches('+');
-        let section = key.split('.').next().unwrap_or("");
-        if !matches!(section, "renderer" | "sampler") {
+        let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k);
+        if !RENDER_KEYS.contains(&key) {
             bail!(
-                "override `{}`: a checkpoint's renders take renderer.* and sampler.* keys only (the rest is what its \
-                 networks were trained on)",
-                o.escape_debug()
-            );
-        }
-        if TRAINED_AS.contains(&key) {
-            bail!(
-                "override `{}`: `{key}` is how the checkpoint's networks were trained, not a render setting",
-                o.escape_debug()
+                "override `{}`: a checkpoint's renders take {} only (the rest is how its networks were trained)",
+                o.escape_debug(),
+                RENDER_KEYS.join(", ")
             );
         }
         apply_override(&mut tree, o)?;

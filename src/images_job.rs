@@ -96,7 +96,7 @@ pub fn eval_views(
     let data = PosedDataset::load(dir, &options)?;
     let (scores, mean) = score_views(&renderer, data.train_views(), transforms)?;
     let report = serde_json::json!({
-        "checkpoint": checkpoint, "transforms": transforms, "image_size": [w, h], "views": scores,
+        "checkpoint": checkpoint, "transforms": transforms, "image_size": [w, h], "overrides": overrides, "views": scores,
         "psnr": mean.psnr, "ssim": mean.ssim, "thickness": mean.thickness,
     });
     write_json(json, &report)?;

@@ -277,11 +277,18 @@ fn check_render(root: &Path, volsdf: &Path, nerf: &Path, data: &Path) {
     for &(x, y) in &empty {
         assert_eq!((on_black.get_pixel(x, y).0, on_white.get_pixel(x, y).0), ([0; 3], [255; 3]), "({x}, {y})");
     }
+    // A group longer than any ray is the whole ray (it used to overflow the march's buffer sizes).
+    let whole = root.join("renders-whole-rays");
+    let args_whole = ["--checkpoint", s(volsdf), "--transforms", s(&test), "--out", s(&whole)];
+    ok(&[&["render"][..], &args_whole, &["renderer.group_size=18446744073709551615"]].concat());
     for (bad, needles) in [
-        ("data.image_size=[8,8]", &["data.image_size", "renderer.* and sampler.*"][..]),
-        ("renderer.type=nerf", &["renderer.type", "how the checkpoint's networks were trained"]),
+        ("data.image_size=[8,8]", &["data.image_size", "renderer.group_size", "how its networks were trained"][..]),
+        ("renderer.type=nerf", &["renderer.type", "how its networks were trained"]),
+        ("renderer.beta=0.01", &["renderer.beta", "how its networks were trained"]),
+        ("renderer={group_size: 4}", &["renderer=", "how its networks were trained"]),
+        ("sampler.skip_empty=false", &["sampler.skip_empty", "how its networks were trained"]),
         ("renderer.group_size=0", &["renderer.group_size", "> 0"]),
-        ("sampler.nope=1", &["unknown key `sampler.nope`"]),
+        ("sampler.n_pts_per_ray=100000000", &["sampler.n_pts_per_ray", "1..=65536"]),
     ] {
         fails_with(&[&["render"][..], &args, &[bad]].concat(), needles);
     }
@@ -336,6 +343,7 @@ fn check_eval(root: &Path, volsdf: &Path, data: &Path) {
         "renderer.termination_threshold=0.5",
     ]);
     assert_ne!(e["psnr"], json(&early)["psnr"]);
+    assert_eq!(json(&early)["overrides"], serde_json::json!(["renderer.termination_threshold=0.5"]));
 
     // The checkpoint's own renders as the images of the same poses: each pixel is off by at most half an 8-bit
     // step, MSE <= (0.5 / 255)^2, so PSNR >= 54.15 dB; SSIM is then within ~1e-4 of 1.

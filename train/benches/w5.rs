@@ -1,10 +1,10 @@
 //! W5's fast recipe, `volsdf_fast`: one training step (2048 rays, the samples whose density matters, 2048 eikonal
 //! points, one Adam update), the frozen field's occupancy grid, and one 128 x 128 held-out view of the lego
-//! (`../shared/data`, or `$NSR_DATA`). Timed from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a step's cost follows the geometry, and
-//! a fresh network's thick shell keeps several times the samples of a trained one), timed with that run's own
-//! config (its density, sampler and renderer), else after 200 steps from the geometric initialisation of the
-//! shipped config. Every timed step starts from the same weights (restored outside the timing); the view is rendered
-//! from the checkpoint's own weights, as `nsr render` renders it.
+//! (`../shared/data`, or `$NSR_DATA`). Timed from a trained model, `$NSR_W5_CHECKPOINT` (a `volsdf_fast` checkpoint: a
+//! step's cost follows the geometry, and a fresh network's thick shell keeps several times the samples of a trained
+//! one), timed with that run's own config (its density, sampler and renderer), else after 200 steps from the geometric
+//! initialisation of the shipped config. Every timed step starts from the same weights (restored outside the timing);
+//! the view is rendered from the checkpoint's own weights, as `nsr render` renders it.
 //!
 //! `cargo bench -p nsr-train --bench w5`
 

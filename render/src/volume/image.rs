@@ -266,7 +266,9 @@ fn march<F: RadianceField<f32> + ?Sized>(
     };
     let density = &settings.density;
     let lookahead = Density::<f32>::lookahead(density);
-    let (group, width) = (settings.group_size, settings.group_size + lookahead);
+    // A group longer than a ray is the whole ray.
+    let group = settings.group_size.min(per_ray.max(1));
+    let width = group + lookahead;
     let mut next = vec![0usize; r];
     // Per ray, the weight given the background's colour so far (see `colour_needed`).
     let mut skipped = vec![0.0f32; r];

@@ -51,12 +51,22 @@ impl Default for VolumeSettings {
     }
 }
 
+/// The most samples of either kind a ray may take: far beyond any useful quadrature (a 1024-sample render is the
+/// fronts' reference), low enough that a ray's samples always fit in memory.
+pub const MAX_SAMPLES: usize = 1 << 16;
+
 impl VolumeSettings {
     /// Checks every setting's range, naming the config key of the first one out of range.
     pub fn validate(&self) -> Result<()> {
         let bad = |key, expected: String| Err(Error::Setting { key, expected });
-        if self.n_pts_per_ray == 0 {
-            return bad("sampler.n_pts_per_ray", "an integer > 0, got 0".into());
+        if !(1..=MAX_SAMPLES).contains(&self.n_pts_per_ray) {
+            return bad(
+                "sampler.n_pts_per_ray",
+                format!("an integer in 1..={MAX_SAMPLES}, got {}", self.n_pts_per_ray),
+            );
+        }
+        if self.n_importance > MAX_SAMPLES {
+            return bad("sampler.n_importance", format!("an integer in 0..={MAX_SAMPLES}, got {}", self.n_importance));
         }
         if !(self.min_depth.is_finite() && self.min_depth >= 0.0) {
             return bad("sampler.min_depth", format!("a finite number >= 0, got {}", self.min_depth));
