@@ -70,6 +70,13 @@ fn renders_its_sphere(net: &RadianceNetwork) {
         eprintln!("{name}: opacity {centre} in the middle, {corner} in the corner");
         assert!(centre > 0.99 && corner < 0.01, "{name}: {centre} / {corner}");
     }
+    // The grid does skip: empty space towards the box's corner (1.25 from the sphere) is cleared by the grid's
+    // bound less the density's margin (0.70 measured; 0.3 leaves room for the bound's Lipschitz factor), the surface
+    // is not, and the plain field clears nothing.
+    let (corner, surface) = (Vec3::repeat(1.3), Vec3::new(1.0, 0.0, 0.0));
+    let cleared = fast.clearance(corner);
+    eprintln!("clearance {cleared} at the corner, {} on the surface", fast.clearance(surface));
+    assert!(cleared > 0.3 && fast.clearance(surface) == 0.0 && plain.clearance(corner) == 0.0, "{cleared}");
     let (a, b) = (render_image(&plain, &camera, &settings), render_image(&fast, &camera, &settings));
     // Skipping leaves out samples of optical depth below the threshold (1e-4) each: colours agree to a few of them.
     let worst = a.pixels.colour.iter().zip(&b.pixels.colour).map(|(x, y)| (x - y).amax()).fold(0.0, f32::max);
