@@ -46,8 +46,8 @@ pub struct EvalArgs {
     /// Where the JSON goes.
     #[arg(long, default_value = "eval.json")]
     json: PathBuf,
-    /// Hydra-style overrides of the --scene config (as given to nsr dataset); with --transforms, of the
-    /// checkpoint's renderer.* and sampler.* keys.
+    /// Hydra-style overrides of the --scene config (as given to nsr dataset); with --transforms, of how the
+    /// checkpoint renders (the keys nsr render takes).
     overrides: Vec<String>,
 }
 

@@ -106,7 +106,8 @@ enum Command {
         /// Image size `W H` (default: the checkpoint's data.image_size).
         #[arg(long, num_args = 2, value_names = ["W", "H"])]
         size: Option<Vec<usize>>,
-        /// Overrides of the run's renderer.* and sampler.* keys (`renderer.termination_threshold=1e-3`).
+        /// Overrides of how the run renders: renderer.{chunk_size, group_size, termination_threshold,
+        /// white_background} and sampler.{n_pts_per_ray, min_depth, max_depth, n_importance}.
         overrides: Vec<String>,
     },
     /// A checkpoint measured, printed and saved as JSON: with --points, the Chamfer distance (SPEC section 4) of a
