@@ -199,6 +199,8 @@ fn one_line(e: &anyhow::Error) -> String {
 }
 
 fn main() -> ExitCode {
+    // Training steps reuse their big arrays' pages instead of faulting them in again each step.
+    nsr_autodiff::heap::keep_freed_memory();
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,

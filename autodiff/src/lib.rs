@@ -45,6 +45,7 @@ mod error;
 pub mod ftz;
 pub mod fused;
 pub mod gemm;
+pub mod heap;
 pub mod ops;
 pub mod optim;
 pub mod par;

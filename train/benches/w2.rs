@@ -20,6 +20,8 @@ use std::hint::black_box;
 const BATCH: usize = 4096;
 
 fn bench(c: &mut Criterion) {
+    // As `nsr` runs: freed step memory kept for the next step (see `nsr_autodiff::heap`).
+    nsr_autodiff::heap::keep_freed_memory();
     let mut rng = Pcg64::seed_from_u64(1);
     let bounds = Aabb::new(Vec3::repeat(-4.0), Vec3::repeat(4.0));
     let random = uniform_points(&mut rng, &bounds, BATCH);

@@ -63,6 +63,8 @@ fn warmed(cfg: &ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f32>
 }
 
 fn w4(c: &mut Criterion) {
+    // As `nsr` runs: freed step memory kept for the next step (see `nsr_autodiff::heap`).
+    nsr_autodiff::heap::keep_freed_memory();
     let mut g = c.benchmark_group("w4");
     g.sample_size(10).measurement_time(Duration::from_secs(30)).warm_up_time(Duration::from_secs(2));
     for (name, skip) in [("volsdf_step_plain", false), ("volsdf_step", true)] {

@@ -67,6 +67,8 @@ fn warmed(shipped: ImagesConfig) -> (ImagesTask, Adam<f32>, RunRng, Vec<Array2<f
 }
 
 fn w5(c: &mut Criterion) {
+    // As `nsr` runs: freed step memory kept for the next step (see `nsr_autodiff::heap`).
+    nsr_autodiff::heap::keep_freed_memory();
     let Some(cfg) = lego_config("w5", "volsdf_fast") else { return };
     let mut g = c.benchmark_group("w5");
     g.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(2));

@@ -14,6 +14,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 fn w6(c: &mut Criterion) {
+    // As `nsr` runs: freed step memory kept for the next step (see `nsr_autodiff::heap`).
+    nsr_autodiff::heap::keep_freed_memory();
     let path = std::env::var_os("NSR_W6_CHECKPOINT")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bunny_points"));

@@ -276,6 +276,8 @@ fn structural_ops() {
         let f = move |v: &[Var<f64>]| concat(&[&v[0], &v[1].square(), &v[2]], axis).sin();
         check(&format!("concat {axis}"), &f, parts, true);
     }
+    // One part is passed through as it is (no copy): still the identity, first and second order.
+    unary("concat of one part", |x| concat(&[&x.square()], 1).sin(), x.clone());
 }
 
 #[test]

@@ -1,7 +1,7 @@
 use crate::{Real, Var};
 use ndarray::Axis;
 
-/// Joins `parts` along `axis` (0: stack rows, 1: side by side).
+/// Joins `parts` along `axis` (0: stack rows, 1: side by side); one part is returned as it is, not copied.
 ///
 /// Derivative: each part gets its slice of `g`, see [`Var::slice`].
 ///
@@ -10,6 +10,9 @@ use ndarray::Axis;
 pub fn concat<T: Real>(parts: &[&Var<T>], axis: usize) -> Var<T> {
     assert!(!parts.is_empty(), "concat of nothing");
     assert!(axis < 2, "axis {axis} out of range for a 2-D value");
+    if let [only] = parts {
+        return (*only).clone();
+    }
     let views: Vec<_> = parts.iter().map(|p| p.value.view()).collect();
     let value = ndarray::concatenate(Axis(axis), &views).expect("concat: the other axis must agree");
     let lens: Vec<usize> = parts.iter().map(|p| if axis == 0 { p.shape().0 } else { p.shape().1 }).collect();
