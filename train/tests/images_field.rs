@@ -21,6 +21,16 @@ fn sphere_network(hash_grid: bool) -> RadianceNetwork {
 
 /// [`sphere_network`] whose colour head also sees the view direction's encoding (`direction_freqs`).
 fn sphere_network_seeing(hash_grid: bool, direction_freqs: Option<usize>) -> RadianceNetwork {
+    sphere_network_shaped(hash_grid, direction_freqs, 3, 48)
+}
+
+/// [`sphere_network_seeing`] with a trunk of `trunk_layers` hidden layers of `trunk_width`.
+fn sphere_network_shaped(
+    hash_grid: bool,
+    direction_freqs: Option<usize>,
+    trunk_layers: usize,
+    trunk_width: usize,
+) -> RadianceNetwork {
     let grid = HashGrid {
         levels: 6,
         features: 2,
@@ -32,8 +42,8 @@ fn sphere_network_seeing(hash_grid: bool, direction_freqs: Option<usize>) -> Rad
     let cfg = RadianceConfig {
         hash_grid: hash_grid.then_some(grid),
         harmonic_freqs: 3,
-        trunk_layers: 3,
-        trunk_width: 48,
+        trunk_layers,
+        trunk_width,
         feature_width: 16,
         colour_layers: 1,
         colour_width: 16,
@@ -87,6 +97,11 @@ fn renders_its_sphere(net: &RadianceNetwork) {
 fn the_frozen_field_equals_the_tape_field() {
     for (hash_grid, direction) in [(false, None), (true, None), (true, Some(4))] {
         frozen_equals_tape(&sphere_network_seeing(hash_grid, direction));
+    }
+    // Features (16) at least as wide as the trunk's last hidden layer, so the frozen colour head reads that layer
+    // through its first layer composed with the trunk's last.
+    for (hash_grid, direction, layers, width) in [(false, Some(4), 3, 16), (true, None, 2, 12), (false, None, 1, 16)] {
+        frozen_equals_tape(&sphere_network_shaped(hash_grid, direction, layers, width));
     }
 }
 

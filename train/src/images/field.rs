@@ -67,10 +67,10 @@ impl EmptySpace {
     }
 }
 
-/// The SDF level beyond which a sample of `settings`' density adds less than `eps` optical depth (jittered samples
-/// are up to two bins apart, so the longest interval is two bins).
-pub fn empty_margin(settings: &VolumeSettings, eps: f32) -> f32 {
-    let length = 2.0 * settings.stratified().bin_width();
+/// The SDF level beyond which a sample of `settings`' density adds less than `eps` optical depth over an interval
+/// of up to `bins` bins: two for training's jittered samples, one for images' bin centres.
+pub fn empty_margin(settings: &VolumeSettings, eps: f32, bins: f32) -> f32 {
+    let length = bins * settings.stratified().bin_width();
     settings.density.margin(eps.max(f32::MIN_POSITIVE), length).unwrap_or(f32::INFINITY)
 }
 
@@ -78,8 +78,8 @@ pub fn empty_margin(settings: &VolumeSettings, eps: f32) -> f32 {
 pub struct FrozenField {
     layout: RadianceLayout,
     weights: Vec<Array2<f32>>,
-    /// The fused inference stacks (trunk, colour head) where they apply: ReLU, no skips, no normal input.
-    stacks: Option<(DenseStack, DenseStack)>,
+    /// The fused inference stacks where they apply: ReLU, no skips, no normal input.
+    stacks: Option<Stacks>,
     /// Where the field is known to be empty.
     empty: Option<EmptySpace>,
     bounds: Aabb,
@@ -96,20 +96,7 @@ impl FrozenField {
             && cfg.colour_skips.is_empty()
             && !cfg.normal_input;
         let (trunk, colour) = net.layout.param_ranges();
-        let stack = |w: &[Array2<f32>]| {
-            let last = w.len() / 2 - 1;
-            let layers: Vec<Dense<'_>> = w
-                .chunks_exact(2)
-                .enumerate()
-                .map(|(l, wb)| Dense {
-                    weight: wb[0].view(),
-                    bias: wb[1].as_slice().expect("biases are standard layout"),
-                    relu: l < last,
-                })
-                .collect();
-            DenseStack::new(&layers)
-        };
-        let stacks = plain.then(|| (stack(&weights[trunk]), stack(&weights[colour])));
+        let stacks = plain.then(|| Stacks::new(&weights[trunk], &weights[colour], cfg.feature_width));
         Self { layout: net.layout.clone(), weights, stacks, empty, bounds }
     }
 
@@ -117,7 +104,7 @@ impl FrozenField {
     /// less than the renderer's termination threshold of optical depth per sample) answered by an occupancy grid.
     pub fn for_images(net: &RadianceNetwork, scene: Aabb, settings: &VolumeSettings, surface: bool) -> Self {
         let empty = surface.then(|| {
-            let margin = empty_margin(settings, settings.termination);
+            let margin = empty_margin(settings, settings.termination, 1.0);
             EmptySpace::build(net, scene, GridSettings::default(), margin)
         });
         Self::new(net, scene, empty)
@@ -131,7 +118,7 @@ impl FrozenField {
         dirs: Array2<f32>,
         needs_colour: &mut dyn FnMut(&Array2<f32>) -> Vec<bool>,
     ) -> FieldValues<f32> {
-        let Some((trunk, colour)) = &self.stacks else {
+        let Some(Stacks { trunk, colour }) = &self.stacks else {
             let tape = Tape::new();
             // A normal input needs the gradient of the geometry with respect to the points: record only then.
             let _recording = tape.set_recording(self.layout.config.normal_input);
@@ -144,21 +131,35 @@ impl FrozenField {
         };
         let cfg = &self.layout.config;
         let encoded = cfg.point_encoding().encode(&self.weights, points.view());
-        let mut out = Array2::zeros((points.nrows(), trunk.outputs()));
-        trunk.forward(encoded.view(), out.view_mut());
-        let geometry = out.slice(s![.., 0..1]).to_owned();
+        // The geometry, and what the colour head reads of each row: `width` columns from `offset` of `from`.
+        let (geometry, from, offset, width) = match trunk {
+            Trunk::Whole(whole) => {
+                let mut out = Array2::zeros((points.nrows(), whole.outputs()));
+                whole.forward(encoded.view(), out.view_mut());
+                (out.slice(s![.., 0..1]).to_owned(), out, 1, cfg.feature_width)
+            }
+            Trunk::Split { hidden, geometry } => {
+                let mut h = Array2::zeros((points.nrows(), hidden.outputs()));
+                hidden.forward(encoded.view(), h.view_mut());
+                let mut g = Array2::zeros((points.nrows(), 1));
+                geometry.forward(h.view(), g.view_mut());
+                let width = h.ncols();
+                (g, h, 0, width)
+            }
+        };
         let rows: Vec<usize> =
             needs_colour(&geometry).iter().enumerate().filter(|(_, c)| **c).map(|(k, _)| k).collect();
-        // The colour head's input, row by row: the trunk's features, then the view direction's encoding.
-        let (f, trunk_width) = (cfg.feature_width, trunk.outputs());
-        let from = out.as_slice().expect("fresh");
+        // The colour head's input, row by row: the trunk's features (or last hidden layer), then the view
+        // direction's encoding.
+        let stride = from.ncols();
+        let from = from.as_slice().expect("fresh");
         let directions = cfg.direction_freqs.map(|freqs| {
             let picked = Array2::from_shape_fn((rows.len(), 3), |(i, c)| dirs[[rows[i], c]]);
             direction_codes(Harmonic { freqs }, picked.view())
         });
         let mut x = Vec::with_capacity(rows.len() * colour.inputs());
         for (i, &k) in rows.iter().enumerate() {
-            x.extend_from_slice(&from[k * trunk_width + 1..][..f]);
+            x.extend_from_slice(&from[k * stride + offset..][..width]);
             if let Some((codes, run)) = &directions {
                 x.extend_from_slice(codes.row(run[i]).as_slice().expect("fresh"));
             }
@@ -174,6 +175,78 @@ impl FrozenField {
         }
         FieldValues { geometry, colour: all }
     }
+}
+
+/// The networks as fused inference stacks.
+struct Stacks {
+    trunk: Trunk,
+    /// The colour head, on what [`Trunk`] hands it and the view direction's encoding.
+    colour: DenseStack,
+}
+
+/// How the trunk runs.
+enum Trunk {
+    /// In one stack, to the geometry and the features.
+    Whole(DenseStack),
+    /// To its last hidden layer `h`, then to the geometry alone; the colour head reads `h`, its first layer
+    /// composed with the trunk's last.
+    Split { hidden: DenseStack, geometry: DenseStack },
+}
+
+impl Stacks {
+    /// The stacks of a trunk and a colour head given as `w0, b0, w1, b1, ...` (`in x out` weights, `1 x out`
+    /// biases), the trunk's outputs the geometry then `feature_width` features.
+    ///
+    /// The trunk's last layer is linear, so the colour head's first layer on its features `W h + b` is the layer
+    /// `(C W) h + C b` on `h`. Where the features are at least as wide as `h` (the course network: 128 and 128),
+    /// the colour head costs no more on `h`, and the trunk's last layer, run on every sample, shrinks to the
+    /// geometry's one column: 16% of the course trunk's multiply-adds. The product is formed once, in f64.
+    fn new(trunk: &[Array2<f32>], colour: &[Array2<f32>], feature_width: usize) -> Self {
+        let (last_w, last_b) = (&trunk[trunk.len() - 2], &trunk[trunk.len() - 1]);
+        let hidden_width = last_w.nrows();
+        if feature_width < hidden_width {
+            return Self { trunk: Trunk::Whole(stack(trunk)), colour: stack(colour) };
+        }
+        // Every trunk has a hidden layer (`implicit_function.n_layers_distance` >= 1).
+        let hidden = stack_with_last_relu(&trunk[..trunk.len() - 2]);
+        let geometry = stack(&[last_w.slice(s![.., 0..1]).to_owned(), last_b.slice(s![.., 0..1]).to_owned()]);
+        let f64s = |a: ArrayView2<'_, f32>| a.mapv(f64::from);
+        let features_in = f64s(colour[0].slice(s![..feature_width, ..]));
+        let folded_w = f64s(last_w.slice(s![.., 1..])).dot(&features_in);
+        let folded_b = f64s(last_b.slice(s![.., 1..])).dot(&features_in) + f64s(colour[1].view());
+        let first = nsr_autodiff::ndarray::concatenate(
+            Axis(0),
+            &[folded_w.mapv(|v| v as f32).view(), colour[0].slice(s![feature_width.., ..])],
+        )
+        .expect("the colour head's first layer: one column per unit");
+        let mut head = vec![first, folded_b.mapv(|v| v as f32)];
+        head.extend(colour[2..].iter().cloned());
+        Self { trunk: Trunk::Split { hidden, geometry }, colour: stack(&head) }
+    }
+}
+
+/// `w0, b0, w1, b1, ...` as a stack, ReLU after every layer but the last.
+fn stack(w: &[Array2<f32>]) -> DenseStack {
+    layers(w, w.len() / 2 - 1)
+}
+
+/// `w0, b0, w1, b1, ...` as a stack, ReLU after every layer (hidden layers only).
+fn stack_with_last_relu(w: &[Array2<f32>]) -> DenseStack {
+    layers(w, w.len() / 2)
+}
+
+/// A stack with ReLU after the layers before `linear_from`.
+fn layers(w: &[Array2<f32>], linear_from: usize) -> DenseStack {
+    let layers: Vec<Dense<'_>> = w
+        .chunks_exact(2)
+        .enumerate()
+        .map(|(l, wb)| Dense {
+            weight: wb[0].view(),
+            bias: wb[1].as_slice().expect("biases are standard layout"),
+            relu: l < linear_from,
+        })
+        .collect();
+    DenseStack::new(&layers)
 }
 
 /// The encodings of `dirs`, computed once per run of equal rows, and each row's run: the renderer hands each

@@ -226,7 +226,7 @@ impl ImagesTask {
         let sampler = &self.cfg.sampler;
         if skipping && (self.empty.is_none() || self.empty_age >= sampler.occupancy_interval) {
             let settings = VolumeSettings { density, ..self.settings };
-            let margin = empty_margin(&settings, sampler.skip_below);
+            let margin = empty_margin(&settings, sampler.skip_below, 2.0);
             self.empty = Some(EmptySpace::build(&self.net, self.scene, training_grid(), margin));
             self.empty_age = 0;
         }
