@@ -205,11 +205,11 @@ impl Stacks {
         let (last_w, last_b) = (&trunk[trunk.len() - 2], &trunk[trunk.len() - 1]);
         let hidden_width = last_w.nrows();
         if feature_width < hidden_width {
-            return Self { trunk: Trunk::Whole(stack(trunk)), colour: stack(colour) };
+            return Self { trunk: Trunk::Whole(stack(trunk, false)), colour: stack(colour, false) };
         }
         // Every trunk has a hidden layer (`implicit_function.n_layers_distance` >= 1).
-        let hidden = stack_with_last_relu(&trunk[..trunk.len() - 2]);
-        let geometry = stack(&[last_w.slice(s![.., 0..1]).to_owned(), last_b.slice(s![.., 0..1]).to_owned()]);
+        let hidden = stack(&trunk[..trunk.len() - 2], true);
+        let geometry = stack(&[last_w.slice(s![.., 0..1]).to_owned(), last_b.slice(s![.., 0..1]).to_owned()], false);
         let f64s = |a: ArrayView2<'_, f32>| a.mapv(f64::from);
         let features_in = f64s(colour[0].slice(s![..feature_width, ..]));
         let folded_w = f64s(last_w.slice(s![.., 1..])).dot(&features_in);
@@ -221,29 +221,21 @@ impl Stacks {
         .expect("the colour head's first layer: one column per unit");
         let mut head = vec![first, folded_b.mapv(|v| v as f32)];
         head.extend(colour[2..].iter().cloned());
-        Self { trunk: Trunk::Split { hidden, geometry }, colour: stack(&head) }
+        Self { trunk: Trunk::Split { hidden, geometry }, colour: stack(&head, false) }
     }
 }
 
-/// `w0, b0, w1, b1, ...` as a stack, ReLU after every layer but the last.
-fn stack(w: &[Array2<f32>]) -> DenseStack {
-    layers(w, w.len() / 2 - 1)
-}
-
-/// `w0, b0, w1, b1, ...` as a stack, ReLU after every layer (hidden layers only).
-fn stack_with_last_relu(w: &[Array2<f32>]) -> DenseStack {
-    layers(w, w.len() / 2)
-}
-
-/// A stack with ReLU after the layers before `linear_from`.
-fn layers(w: &[Array2<f32>], linear_from: usize) -> DenseStack {
+/// `w0, b0, w1, b1, ...` as a stack, ReLU after every layer but the last, and after the last too when
+/// `relu_last` (the trunk's hidden layers on their own).
+fn stack(w: &[Array2<f32>], relu_last: bool) -> DenseStack {
+    let last = w.len() / 2 - 1;
     let layers: Vec<Dense<'_>> = w
         .chunks_exact(2)
         .enumerate()
         .map(|(l, wb)| Dense {
             weight: wb[0].view(),
             bias: wb[1].as_slice().expect("biases are standard layout"),
-            relu: l < linear_from,
+            relu: l < last || relu_last,
         })
         .collect();
     DenseStack::new(&layers)
