@@ -206,3 +206,41 @@ fn scene_colour_and_gradient_follow_the_nearest_shape() {
     assert!(s.nearest(Vec3::new(f32::NAN, 0.0, 0.0)).0.is_nan());
     assert!(s.brute_force().distance(Vec3::new(0.0, f32::NAN, 0.0)).is_nan());
 }
+
+/// A primitive inside the scene's enum keeps its own normals: the closed forms and batches of the sphere and the
+/// torus (which pick a direction at their centre and axis), not the normalised gradient, bit for bit.
+#[test]
+fn primitives_in_the_enum_keep_their_own_normals() {
+    use nsr_sdf::Points;
+    use nsr_sdf::primitives::Torus;
+    let sphere = Sphere::new(Vec3::new(0.1, 0.0, 0.0), 0.5);
+    let torus = Torus::new(Vec3::zeros(), 0.6, 0.2);
+    let box_ = Cuboid::new(Vec3::zeros(), Vec3::new(0.3, 0.4, 0.5));
+    let points = [
+        Vec3::new(0.1, 0.0, 0.0), // the sphere's centre
+        Vec3::new(0.0, 0.0, 0.3), // the torus's axis
+        Vec3::new(0.7, -0.2, 0.3),
+        Vec3::new(-0.4, 0.9, -0.1),
+    ];
+    let (x, y, z): (Vec<f32>, Vec<f32>, Vec<f32>) = (
+        points.iter().map(|p| p.x).collect(),
+        points.iter().map(|p| p.y).collect(),
+        points.iter().map(|p| p.z).collect(),
+    );
+    let batch = |s: &dyn Sdf| {
+        let mut out = vec![Vec3::zeros(); points.len()];
+        s.normal_batch(Points::new(&x, &y, &z), &mut out);
+        out
+    };
+    let fields: [(&dyn Sdf, Primitive); 3] =
+        [(&sphere, Primitive::from(sphere)), (&torus, Primitive::from(torus)), (&box_, Primitive::from(box_))];
+    for (own, wrapped) in fields {
+        assert_eq!(batch(own), batch(&wrapped), "{}", wrapped.kind());
+        for &p in &points {
+            assert_eq!(own.normal(p), wrapped.normal(p), "{} at {p:?}", wrapped.kind());
+        }
+    }
+    // At the centre and on the axis the closed forms pick a unit direction where the normalised gradient has none.
+    assert!((Primitive::from(sphere).normal(points[0]).norm() - 1.0).abs() < 1e-6);
+    assert!((Primitive::from(torus).normal(points[1]).norm() - 1.0).abs() < 1e-6);
+}

@@ -98,6 +98,9 @@ impl Sdf for Primitive {
     fn gradient(&self, p: Vec3) -> Vec3 {
         each!(self, s => s.gradient(p))
     }
+    fn normal(&self, p: Vec3) -> Vec3 {
+        each!(self, s => s.normal(p))
+    }
     fn bounds(&self) -> Aabb {
         each!(self, s => s.bounds())
     }
@@ -109,6 +112,9 @@ impl Sdf for Primitive {
     }
     fn distance_batch(&self, p: crate::Points<'_>, out: &mut [f32]) {
         each!(self, s => s.distance_batch(p, out))
+    }
+    fn normal_batch(&self, p: crate::Points<'_>, out: &mut [Vec3]) {
+        each!(self, s => s.normal_batch(p, out))
     }
 }
 
